@@ -1,0 +1,393 @@
+"""The discretized multi-segment boundary value problem: shooting with an 8th-order
+Runge-Kutta method (Dormand-Prince 8(5,3), fixed steps) through every segment.
+
+Why shooting: with the forces zero (model.md) the quarter's state at the left end is fixed
+by three numbers, so the BVP is three equations (the end frame) in three unknowns.  Each
+evaluation integrates the 7 reduced equations and their 7 x 4 sensitivity matrix with the
+same explicit RK method, which gives the *exact* Jacobian of the discrete shooting map.
+The growth of perturbations along a quarter is modest (condition numbers ~ 1e2..1e4 on the
+paper's paths), so one shooting interval suffices; see tests/test_bvp.py.
+
+The general 13-unknown model is solved the same way (7 unknowns at the left end, 7
+conditions) and serves as the check that the reduced one is right.
+
+Resolution: segment j gets ceil(n * d_j) steps, d_j = xi_j * max(1, |k0_j| * 2 pi xi_j)...
+see `steps_per_segment`.  The discretization error of every reported quantity falls as
+n^-8; `steps_for_tolerance` picks n from a relative tolerance.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from .rod import PI, TWO_PI, energy_density, jac13, rhs7, rhs13
+
+__all__ = ["ReducedShooting", "FullShooting", "steps_per_segment", "steps_for_tolerance",
+           "target_quaternion", "trajectory13"]
+
+_NS = _dop.N_STAGES
+RK_A = np.ascontiguousarray(_dop.A[:_NS, :_NS], dtype=float)
+RK_B = np.ascontiguousarray(_dop.B, dtype=float)
+RK_ORDER = 8
+
+
+# ----------------------------------------------------------------------------- kernels
+@njit(cache=True, fastmath=True)
+def _jvp7(y, d, xi, k0, a, b, Mn, out):
+    """out = jac7(y) @ d, without forming the Jacobian (exact, same algebra as jac7)."""
+    k1, k2, k3 = y[0], y[1], y[2]
+    q0, q1, q2, q3 = y[3], y[4], y[5], y[6]
+    d1, d2, d3 = d[0], d[1], d[2]
+    e0, e1, e2, e3 = d[3], d[4], d[5], d[6]
+    A = TWO_PI * a * (k1 - k0) + Mn
+    dA = TWO_PI * a * d1
+    out[0] = TWO_PI * (b - 1.0) * xi / a * (d2 * k3 + k2 * d3)
+    out[1] = ((TWO_PI * d1 - dA) * k3 + (TWO_PI * k1 - A) * d3) * xi / b
+    out[2] = ((dA - TWO_PI * b * d1) * k2 + (A - TWO_PI * b * k1) * d2) * xi
+    c = PI * xi
+    out[3] = c * (-e1 * k1 - e2 * k2 - e3 * k3 - q1 * d1 - q2 * d2 - q3 * d3)
+    out[4] = c * (e0 * k1 - e3 * k2 + e2 * k3 + q0 * d1 - q3 * d2 + q2 * d3)
+    out[5] = c * (e3 * k1 + e0 * k2 - e1 * k3 + q3 * d1 + q0 * d2 - q1 * d3)
+    out[6] = c * (-e2 * k1 + e1 * k2 + e0 * k3 - q2 * d1 + q1 * d2 + q0 * d3)
+
+
+@njit(cache=True, fastmath=True)
+def shoot7(y0, S0, xi, k0, nsteps, a, b, Mn, RA, RB):
+    """Integrate the reduced equations and their sensitivities through all segments.
+
+    y0 (7,), S0 (7, m) = dy0/dx (m may be 0: residual only).  The sensitivities obey
+    S' = jac7(y) S and are advanced by the same RK stages, which makes S_end the exact
+    derivative of the discrete map.  Joints: k1 - k0 continuous, the rest continuous.
+    Returns (y_end (7,), S_end (7, m), E) with E = sum_j int energy_density ds.
+    """
+    m = S0.shape[1]
+    ns = RB.shape[0]
+    nz = 7 * (m + 1)
+    z = np.empty(nz)
+    z[:7] = y0
+    for c in range(m):
+        for r in range(7):
+            z[7 * (c + 1) + r] = S0[r, c]
+    K = np.empty((ns, nz))
+    zt = np.empty(nz)
+    E = 0.0
+    for j in range(xi.shape[0]):
+        if j > 0:
+            z[0] += k0[j] - k0[j - 1]
+        h = 1.0 / nsteps[j]
+        xj, kj = xi[j], k0[j]
+        for _ in range(nsteps[j]):
+            for i in range(ns):
+                for r in range(nz):
+                    zt[r] = z[r]
+                for l in range(i):
+                    w = h * RA[i, l]
+                    if w != 0.0:
+                        for r in range(nz):
+                            zt[r] += w * K[l, r]
+                y = zt[:7]
+                rhs7(y, xj, kj, a, b, Mn, K[i, :7])
+                for c in range(m):
+                    _jvp7(y, zt[7 * (c + 1):7 * (c + 2)], xj, kj, a, b, Mn,
+                          K[i, 7 * (c + 1):7 * (c + 2)])
+                E += h * RB[i] * energy_density(zt[0], zt[1], zt[2], xj, kj, a, b, Mn)
+            for i in range(ns):
+                w = h * RB[i]
+                if w != 0.0:
+                    for r in range(nz):
+                        z[r] += w * K[i, r]
+    S = np.empty((7, m))
+    for c in range(m):
+        for r in range(7):
+            S[r, c] = z[7 * (c + 1) + r]
+    return z[:7].copy(), S, E
+
+
+@njit(cache=True)
+def shoot13(y0, S0, xi, k0, nsteps, a, b, Mn, RA, RB):
+    """As shoot7 for the general 13-unknown model (forces and positions included)."""
+    m = S0.shape[1]
+    ns = RB.shape[0]
+    y = y0.copy()
+    S = S0.copy()
+    Ky = np.empty((ns, 13))
+    KS = np.empty((ns, 13, m))
+    yt = np.empty(13)
+    St = np.empty((13, m))
+    f = np.empty(13)
+    J = np.empty((13, 13))
+    E = 0.0
+    for j in range(xi.shape[0]):
+        if j > 0:
+            y[3] += k0[j] - k0[j - 1]
+        h = 1.0 / nsteps[j]
+        xj, kj = xi[j], k0[j]
+        for _ in range(nsteps[j]):
+            for i in range(ns):
+                for r in range(13):
+                    acc = y[r]
+                    for l in range(i):
+                        acc += h * RA[i, l] * Ky[l, r]
+                    yt[r] = acc
+                    for c in range(m):
+                        acc = S[r, c]
+                        for l in range(i):
+                            acc += h * RA[i, l] * KS[l, r, c]
+                        St[r, c] = acc
+                rhs13(yt, xj, kj, a, b, Mn, f)
+                jac13(yt, xj, kj, a, b, Mn, J)
+                for r in range(13):
+                    Ky[i, r] = f[r]
+                    for c in range(m):
+                        acc = 0.0
+                        for l in range(13):
+                            acc += J[r, l] * St[l, c]
+                        KS[i, r, c] = acc
+                E += h * RB[i] * energy_density(yt[3], yt[4], yt[5], xj, kj, a, b, Mn)
+            for i in range(ns):
+                w = h * RB[i]
+                for r in range(13):
+                    y[r] += w * Ky[i, r]
+                    for c in range(m):
+                        S[r, c] += w * KS[i, r, c]
+    return y, S, E
+
+
+@njit(cache=True)
+def trajectory13(y0, xi, k0, nsteps, a, b, Mn, RA, RB):
+    """Integrate the general model and return every step's state.
+
+    Returns (Y (n+1, 13), seg (n+1,) segment index, s (n+1,) local coordinate in [0,1]).
+    At a joint the node is stored once, with the left segment's k1.
+    """
+    ns = RB.shape[0]
+    n = 0
+    for j in range(xi.shape[0]):
+        n += nsteps[j]
+    Y = np.empty((n + 1, 13))
+    seg = np.empty(n + 1, dtype=np.int64)
+    sl = np.empty(n + 1)
+    y = y0.copy()
+    K = np.empty((ns, 13))
+    yt = np.empty(13)
+    f = np.empty(13)
+    Y[0] = y
+    seg[0] = 0
+    sl[0] = 0.0
+    p = 1
+    for j in range(xi.shape[0]):
+        if j > 0:
+            y[3] += k0[j] - k0[j - 1]
+        h = 1.0 / nsteps[j]
+        for st in range(nsteps[j]):
+            for i in range(ns):
+                for r in range(13):
+                    acc = y[r]
+                    for l in range(i):
+                        acc += h * RA[i, l] * K[l, r]
+                    yt[r] = acc
+                rhs13(yt, xi[j], k0[j], a, b, Mn, f)
+                for r in range(13):
+                    K[i, r] = f[r]
+            for i in range(ns):
+                for r in range(13):
+                    y[r] += h * RB[i] * K[i, r]
+            Y[p] = y
+            seg[p] = j
+            sl[p] = (st + 1) * h
+            p += 1
+    return Y, seg, sl
+
+
+# ----------------------------------------------------------------------------- helpers
+def target_quaternion(T: float) -> np.ndarray:
+    """Frame prescribed at the loaded point: the cross-section turned by T about the
+    tangent, which stays along -E2: q = (cos T/2, cos T/2, sin T/2, -sin T/2)/sqrt 2."""
+    c, s = math.cos(0.5 * T), math.sin(0.5 * T)
+    return np.array([c, c, s, -s]) / math.sqrt(2.0)
+
+
+def _mismatch_matrix(qt):
+    """V with V @ q = vector part of conj(qt) * q (zero iff q = +-qt)."""
+    w, x, y, z = qt
+    return np.array([[-x, w, z, -y],
+                     [-y, -z, w, x],
+                     [-z, y, -x, w]])
+
+
+def _dmismatch_dT(T):
+    c, s = math.cos(0.5 * T), math.sin(0.5 * T)
+    dqt = np.array([-s, -s, c, -c]) * (0.5 / math.sqrt(2.0))
+    return _mismatch_matrix(dqt)
+
+
+def steps_per_segment(xi, k0, n: int) -> np.ndarray:
+    """Steps per segment for a resolution of n steps per unit edge.
+
+    A segment's step count follows its length xi and the turning it carries,
+    d_j = max(xi_j, 2 xi_j |k0_j|) (corners: xi kc = 1/2 for a half turn), so that
+    every segment is resolved alike; at least 2 steps each.
+    """
+    d = np.maximum(np.asarray(xi), 2.0 * np.asarray(xi) * np.abs(np.asarray(k0)))
+    return np.maximum(2, np.ceil(n * d)).astype(np.int64)
+
+
+#: measured on the star, corner bend, kn = 1/3: the worst reported quantity (M max) has a
+#: relative error 2.2e-8 at n = 4, falling as n^-8 (tests/test_convergence.py)
+_N_REF, _TOL_REF = 4, 2.2e-8
+
+
+def steps_for_tolerance(tol: float) -> int:
+    """Resolution n (steps per unit edge) whose discretization error is about `tol`."""
+    if not tol > 0:
+        raise ValueError(f"tolerance must be positive, got {tol!r}")
+    return max(2, int(math.ceil(_N_REF * (_TOL_REF / tol) ** (1.0 / RK_ORDER))))
+
+
+# ----------------------------------------------------------------------------- problems
+class ReducedShooting:
+    """The force-free quarter problem in x = (k1(0), k2(0), g, T) (free left end) or
+    x = (k1(0), k2(0), k3(0), T) (left end turned by left_sign * T, corner+edge load).
+
+    `evaluate(x)` returns H (3,), its Jacobian (3, 4), the moment M L/GJ at a loaded
+    point with its gradient (4,), and U L/GJ of the whole ring.
+    """
+
+    n_unknowns = 3
+
+    def __init__(self, model, n: int, left_sign: float = 1.0):
+        self.model = model
+        self.n = int(n)
+        self.nsteps = steps_per_segment(model.xi, model.k0, self.n)
+        self.left_sign = float(left_sign)
+        self._args = (np.ascontiguousarray(model.xi), np.ascontiguousarray(model.k0),
+                      self.nsteps, model.a, model.b, model.Mn, RK_A, RK_B)
+        self._U0 = 2.0 * model.Mn**2 * model.length / model.a
+
+    def refined(self, factor: float) -> "ReducedShooting":
+        return ReducedShooting(self.model, max(2, int(round(self.n * factor))), self.left_sign)
+
+    def initial_state(self, x):
+        """(y0 (7,), dy0/dx (7, 4)) at the left end."""
+        y0 = np.zeros(7)
+        S0 = np.zeros((7, 4))
+        y0[0], y0[1] = x[0], x[1]
+        S0[0, 0] = S0[1, 1] = 1.0
+        if self.model.left_prescribed:
+            g = self.left_sign * x[3]
+            y0[2] = x[2]
+            S0[2, 2] = 1.0
+            dg = np.array([0.0, 0.0, 0.0, self.left_sign])
+        else:
+            g = x[2]
+            dg = np.array([0.0, 0.0, 1.0, 0.0])
+        y0[3], y0[6] = math.cos(0.5 * g), math.sin(0.5 * g)
+        S0[3] = -0.5 * math.sin(0.5 * g) * dg
+        S0[6] = 0.5 * math.cos(0.5 * g) * dg
+        return y0, S0
+
+    def planar_start(self) -> np.ndarray:
+        """x at T = 0: the planar state k1 = k0, k2 = k3 = 0, g = 0."""
+        return np.array([self.model.k0[0], 0.0, 0.0, 0.0])
+
+    def evaluate(self, x):
+        y0, S0 = self.initial_state(x)
+        y, S, E = shoot7(y0, S0, *self._args)
+        T = x[3]
+        V = _mismatch_matrix(target_quaternion(T))
+        q = y[3:7]
+        H = V @ q
+        Jx = V @ S[3:7]
+        Jx[:, 3] += _dmismatch_dT(T) @ q
+        m = self.model
+        M = -4.0 * math.pi * m.loops * y[2]
+        dM = -4.0 * math.pi * m.loops * S[2]
+        U = m.loops * (2.0 * E + self._U0)
+        return H, Jx, M, dM, U
+
+    def end_state(self, x):
+        y0, S0 = self.initial_state(x)
+        y, _, _ = shoot7(y0, S0, *self._args)
+        return y
+
+    def full_initial(self, x):
+        """The general model's left-end state (13,) for this reduced solution."""
+        y0, _ = self.initial_state(x)
+        full = np.zeros(13)
+        full[3:6] = y0[:3]
+        full[9:13] = y0[3:7]
+        return full
+
+    def trajectory(self, x, n_out: int | None = None):
+        """States along the quarter, positions by quadrature, p(0) = (0, y0, 0) with
+        y0 chosen so that p2 = 0 at the loaded end.  Returns (Y (n, 13), seg, s)."""
+        nst = self.nsteps if n_out is None else steps_per_segment(self.model.xi, self.model.k0, n_out)
+        m = self.model
+        Y, seg, sl = trajectory13(self.full_initial(x), self._args[0], self._args[1], nst,
+                                  m.a, m.b, m.Mn, RK_A, RK_B)
+        Y[:, 7] -= Y[-1, 7]
+        return Y, seg, sl
+
+
+class FullShooting:
+    """The general 13-unknown model, for checking the reduced one.
+
+    Unknowns x = (N1, N2, N3, k1, k2, p2, g, T) at the left end (k3 = p1 = p3 = 0,
+    q = (cos g/2, 0, 0, sin g/2)); conditions (7): N1 sin g + N2 cos g = 0 at the left
+    end (no force along E2, global frame); N1 = N2 = 0, p2 = 0 and the frame at the right.
+    """
+
+    n_unknowns = 7
+
+    def __init__(self, model, n: int):
+        if model.left_prescribed:
+            raise NotImplementedError("FullShooting covers the free-left-end scenes")
+        self.model = model
+        self.n = int(n)
+        self.nsteps = steps_per_segment(model.xi, model.k0, self.n)
+        self._args = (np.ascontiguousarray(model.xi), np.ascontiguousarray(model.k0),
+                      self.nsteps, model.a, model.b, model.Mn, RK_A, RK_B)
+        self._U0 = 2.0 * model.Mn**2 * model.length / model.a
+
+    def initial_state(self, x):
+        y0 = np.zeros(13)
+        S0 = np.zeros((13, 8))
+        g = x[6]
+        y0[0:3] = x[0:3]
+        y0[3:5] = x[3:5]
+        y0[7] = x[5]
+        y0[9], y0[12] = math.cos(0.5 * g), math.sin(0.5 * g)
+        for i, r in enumerate((0, 1, 2, 3, 4, 7)):
+            S0[r, i] = 1.0
+        S0[9, 6] = -0.5 * math.sin(0.5 * g)
+        S0[12, 6] = 0.5 * math.cos(0.5 * g)
+        return y0, S0
+
+    def from_reduced(self, xr, reduced: ReducedShooting):
+        """Full-model unknowns (N = 0) for a reduced solution xr."""
+        Y, _, _ = reduced.trajectory(xr)
+        return np.array([0.0, 0.0, 0.0, xr[0], xr[1], Y[0, 7], xr[2], xr[3]])
+
+    def evaluate(self, x):
+        y0, S0 = self.initial_state(x)
+        y, S, E = shoot13(y0, S0, *self._args)
+        T, g = x[7], x[6]
+        V = _mismatch_matrix(target_quaternion(T))
+        H = np.empty(7)
+        Jx = np.zeros((7, 8))
+        sg, cg = math.sin(g), math.cos(g)
+        H[0] = x[0] * sg + x[1] * cg
+        Jx[0, 0], Jx[0, 1], Jx[0, 6] = sg, cg, x[0] * cg - x[1] * sg
+        H[1], H[2], H[3] = y[0], y[1], y[7]
+        Jx[1], Jx[2], Jx[3] = S[0], S[1], S[7]
+        H[4:7] = V @ y[9:13]
+        Jx[4:7] = V @ S[9:13]
+        Jx[4:7, 7] += _dmismatch_dT(T) @ y[9:13]
+        m = self.model
+        M = -4.0 * math.pi * m.loops * y[5]
+        dM = -4.0 * math.pi * m.loops * S[5]
+        U = m.loops * (2.0 * E + self._U0)
+        return H, Jx, M, dM, U

@@ -1,0 +1,177 @@
+"""Naming an unloaded configuration from its shape and curvatures alone (never from kn).
+
+Features of the closed centreline (the whole ring, or one loop of a 3-loop model):
+
+* planarity: largest distance from the best-fit plane, relative to the loop's size;
+* the turning of the tangent projected on that plane: per edge (units of 2 pi) and per
+  corner (units of pi), signed relative to the loop's total turning, and the turning
+  number of the whole ring;
+* for figure-8 shapes, the closest approach of the two lobes (edges grouped by their
+  centroids), compared with the rod thickness: edge contact.
+
+Prototypes (edge turning / 2 pi, corner turning / pi, ring turning number):
+star-hexagram (-1/3, +1, 1), daisy-hexagram (+2/3, -1, 1), 3-loop-line (0, +1, 3),
+3-loop-8 (+1, -1, 3) or, lobes crossing at the waist, (+1, +1, 9), 6-loop-8 (+2, -1, 9) or
+(+2, +1, 15).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .shapes import QuarterShape
+
+__all__ = ["Features", "shape_features", "classify_features", "PROTOTYPES", "FINAL_STATES"]
+
+#: (name, edge turning / 2pi, corner turning / pi, turning number of the ring).  An "8"
+#: whose corners turn with its lobes (+1) has lobes that cross at the waist.
+PROTOTYPES = (
+    ("star-hexagram", -1.0 / 3.0, 1.0, 1),
+    ("daisy-hexagram", 2.0 / 3.0, -1.0, 1),
+    ("3-loop-line", 0.0, 1.0, 3),
+    ("3-loop-8", 1.0, -1.0, 3),
+    ("3-loop-8", 1.0, 1.0, 9),
+    ("6-loop-8", 2.0, -1.0, 9),
+    ("6-loop-8", 2.0, 1.0, 15),
+)
+FINAL_STATES = tuple(dict.fromkeys(p[0] for p in PROTOTYPES)) + ("other", "returned", "unresolved")
+#: tolerances of the match: edge turning (units of 2 pi), corner turning (units of pi)
+EDGE_TOL, CORNER_TOL, PLANAR_TOL = 0.12, 0.25, 2e-3
+
+
+@dataclass
+class Features:
+    planarity: float            # max distance from best-fit plane / loop size
+    turning_number: int         # of the whole ring (3-loop models: 3 x one loop)
+    edge_turning: float         # mean over edges, units of 2 pi, relative sign
+    edge_turning_spread: float  # max - min over edges
+    corner_turning: float       # mean over corners, units of pi, relative sign
+    corner_turning_spread: float
+    lobe_gap: float             # closest approach of the two lobes / L (nan if not 2 lobes)
+    thickness: float            # rod thickness / L
+
+    def as_dict(self):
+        return {k: (None if isinstance(v, float) and not np.isfinite(v) else v)
+                for k, v in asdict(self).items()}
+
+
+def _one_loop(quarter: QuarterShape):
+    """Points, unit tangents and a piece id per node of one closed loop, with kinds."""
+    P, T = quarter.p, _tangents(quarter.q)
+    kinds = np.array([quarter.kinds[j] for j in quarter.seg])
+    segs = quarter.seg
+    flips = [np.array([1, 1, 1]), np.array([1, -1, 1]), np.array([1, -1, -1]), np.array([1, 1, -1])]
+    pts, tans, kind, piece = [], [], [], []
+    nseg = int(segs.max()) + 1
+    for img, f in enumerate(flips):
+        p, t = P * f, T * f
+        kd, sg = kinds, segs
+        if img % 2 == 1:          # images 1 and 3 run backwards
+            p, t, kd, sg = p[::-1], -t[::-1], kd[::-1], sg[::-1]
+        pts.append(p[:-1]); tans.append(t[:-1]); kind.append(kd[:-1])
+        piece.append(img * nseg + sg[:-1])
+    return (np.vstack(pts), np.vstack(tans), np.concatenate(kind), np.concatenate(piece))
+
+
+def _tangents(q):
+    q0, q1, q2, q3 = q.T
+    return 2 * np.stack([q1 * q3 + q0 * q2, q2 * q3 - q0 * q1, q0 * q0 + q3 * q3 - 0.5], axis=1)
+
+
+def _runs(mask):
+    """Maximal cyclic runs of True in a boolean array: list of index arrays."""
+    n = len(mask)
+    if mask.all():
+        return [np.arange(n)]
+    start = int(np.argmin(mask))          # a False position: start scanning after it
+    order = (np.arange(n) + start) % n
+    runs, cur = [], []
+    for i in order:
+        if mask[i]:
+            cur.append(i)
+        elif cur:
+            runs.append(np.array(cur)); cur = []
+    if cur:
+        runs.append(np.array(cur))
+    return runs
+
+
+def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Features:
+    """Features of the loop built from `quarter` (see the module docstring)."""
+    P, Tn, kind, _ = _one_loop(quarter)
+    c = P.mean(axis=0)
+    _, sv, Vt = np.linalg.svd(P - c, full_matrices=False)
+    normal = Vt[2]
+    size = np.sqrt(sv[0] ** 2 / len(P)) * 2
+    planarity = float(np.max(np.abs((P - c) @ normal)) / max(size, 1e-12))
+    u, v = Vt[0], Vt[1]
+    ang = np.arctan2(Tn @ v, Tn @ u)
+    d = np.diff(np.concatenate([ang, ang[:1]]))
+    d = (d + np.pi) % (2 * np.pi) - np.pi          # turning from node i to i+1
+    total = d.sum()
+    sgn = 1.0 if total >= 0 else -1.0
+    turning_number = int(round(abs(total) / (2 * np.pi))) * loops
+    # per run of edge / corner nodes: turning between consecutive nodes of the same kind,
+    # the step into the next run split half-half
+    is_edge = kind == "edge"
+    edges, corners = [], []
+    for mask, out in ((is_edge, edges), (~is_edge, corners)):
+        for run in _runs(mask):
+            inner = d[run[:-1]].sum()
+            prev = (run[0] - 1) % len(d)
+            out_ = 0.5 * d[prev] + inner + 0.5 * d[run[-1]]
+            out.append(sgn * out_)
+    e = np.array(edges) / (2 * np.pi)
+    k = np.array(corners) / np.pi
+    # lobes: edges grouped by centroid (two groups -> a figure 8)
+    gap = np.nan
+    runs = _runs(is_edge)
+    cents = np.array([P[r].mean(axis=0) for r in runs])
+    if len(runs) >= 2:
+        dist = np.linalg.norm(cents[:, None] - cents[None], axis=2)
+        i, j = np.unravel_index(np.argmax(dist), dist.shape)
+        grp = np.where(np.linalg.norm(cents - cents[i], axis=1) <= np.linalg.norm(cents - cents[j], axis=1), 0, 1)
+        if dist[i, j] > 1e-3:
+            A = [P[r] for r, g_ in zip(runs, grp) if g_ == 0]
+            B = [P[r] for r, g_ in zip(runs, grp) if g_ == 1]
+            gap = min(polyline_distance(a, b) for a in A for b in B)
+    return Features(planarity=planarity, turning_number=turning_number,
+                    edge_turning=float(e.mean()), edge_turning_spread=float(np.ptp(e)),
+                    corner_turning=float(k.mean()), corner_turning_spread=float(np.ptp(k)),
+                    lobe_gap=gap, thickness=float(thickness))
+
+
+def polyline_distance(A, B) -> float:
+    """Smallest distance between two polylines (n, 3) and (m, 3), segment to segment."""
+    p, u = A[:-1], np.diff(A, axis=0)
+    q, v = B[:-1], np.diff(B, axis=0)
+    w = p[:, None] - q[None]                                  # (n-1, m-1, 3)
+    a = np.einsum("ij,ij->i", u, u)[:, None]
+    c = np.einsum("ij,ij->i", v, v)[None, :]
+    b = u @ v.T
+    d = np.einsum("ijk,ik->ij", w, u)
+    e = np.einsum("ijk,jk->ij", w, v)
+    den = a * c - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(den > 1e-30 * a * c, (b * e - c * d) / den, 0.0)
+    s = np.clip(s, 0.0, 1.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.clip(np.where(c > 0, (b * s + e) / c, 0.0), 0.0, 1.0)
+        s = np.clip(np.where(a > 0, (b * t - d) / a, 0.0), 0.0, 1.0)
+    diff = w + s[..., None] * u[:, None] - t[..., None] * v[None]
+    return float(np.sqrt(np.min(np.einsum("ijk,ijk->ij", diff, diff))))
+
+
+def classify_features(f: Features) -> tuple[str, bool | None]:
+    """(name, edge_contact) for an unloaded configuration; edge_contact only for 8s."""
+    if f.planarity > PLANAR_TOL or f.edge_turning_spread > EDGE_TOL or f.corner_turning_spread > CORNER_TOL:
+        return "other", None
+    for name, e, k, tau in PROTOTYPES:
+        if abs(f.edge_turning - e) < EDGE_TOL and abs(f.corner_turning - k) < CORNER_TOL \
+                and f.turning_number == tau:
+            contact = None
+            if name.endswith("-8"):
+                contact = bool(np.isfinite(f.lobe_gap) and f.lobe_gap < f.thickness)
+            return name, contact
+    return "other", None

@@ -1,0 +1,358 @@
+"""Pseudo-arclength continuation of a shooting problem in the bending angle T.
+
+A problem has unknowns x = (u, T), u of size n, and `evaluate(x) -> (H, J, M, dM, U)`:
+the n residuals, their n x (n+1) Jacobian, the moment M L/GJ at a loaded point with its
+gradient, and the energy U L/GJ.  The driver:
+
+* predicts along the unit tangent t (null vector of J, oriented by the previous one),
+* corrects with Newton on [H(x) = 0, t . (x - x_pred) = 0],
+* adapts the step from the Newton count, the turn of the tangent and the predictor error
+  (long steps where the path is straight), and rejects a step whose tangent turns by more
+  than `max_turn` or whose Newton iteration stops contracting (no branch jumping),
+* locates events by solving for them: folds (dT/ds = 0), local maxima of M (dM/ds = 0),
+  M = 0 crossings, the end T = T_end and a return to T = 0.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+__all__ = ["ContinuationOptions", "PathPoint", "Event", "RawPath", "continue_path",
+           "correct_at", "ConvergenceError"]
+
+
+class ConvergenceError(RuntimeError):
+    """Newton did not converge."""
+
+
+@dataclass(frozen=True)
+class ContinuationOptions:
+    """Options of the continuation driver.
+
+    step_initial : first arclength step (0.05)
+    step_min : smallest step before the path is declared unresolved (1e-7)
+    step_max : largest step (0.6)
+    max_steps : largest number of accepted steps (5000)
+    newton_tol : Newton stops when the update's max-norm falls below this (1e-11)
+    newton_max_iter : Newton iterations per correction (10)
+    max_turn : largest angle (rad) between consecutive tangents (0.35)
+    target_turn : step control aims at this tangent turn per step (0.12)
+    target_iterations : steps shrink when Newton needs 2 more iterations than this (3)
+    target_predictor_error : step control aims at this distance between predictor and
+        corrected point (0.02; it grows as the step squared)
+    event_tol : events are located to this accuracy in their own variable (1e-12)
+    T_end : the path ends when T reaches it (pi)
+    stop_on_fold : stop at the first fold where T turns back (False)
+    branch_step : a step across which det [J; t] changes sign is halved down to this
+        length before the crossing is accepted as a branch point (1e-4)
+    """
+
+    step_initial: float = 0.05
+    step_min: float = 1e-7
+    step_max: float = 0.6
+    max_steps: int = 5000
+    newton_tol: float = 1e-11
+    newton_max_iter: int = 10
+    max_turn: float = 0.35
+    target_turn: float = 0.12
+    target_iterations: int = 3
+    target_predictor_error: float = 0.02
+    event_tol: float = 1e-12
+    T_end: float = math.pi
+    stop_on_fold: bool = False
+    branch_step: float = 1e-4
+
+    def __post_init__(self):
+        checks = [
+            ("step_initial", self.step_initial > 0), ("step_min", self.step_min > 0),
+            ("step_max", self.step_max >= self.step_initial >= self.step_min),
+            ("max_steps", self.max_steps >= 1), ("newton_tol", self.newton_tol > 0),
+            ("newton_max_iter", self.newton_max_iter >= 2),
+            ("max_turn", 0 < self.max_turn < math.pi / 2),
+            ("target_turn", 0 < self.target_turn <= self.max_turn),
+            ("target_iterations", self.target_iterations >= 1),
+            ("target_predictor_error", self.target_predictor_error > 0),
+            ("event_tol", self.event_tol > 0),
+        ]
+        for name, ok in checks:
+            if not ok:
+                raise ValueError(f"ContinuationOptions.{name} = {getattr(self, name)!r} is "
+                                 "out of range (see the class docstring)")
+
+
+@dataclass
+class PathPoint:
+    x: np.ndarray          # (n+1,) unknowns and T last
+    tangent: np.ndarray    # (n+1,) unit tangent, oriented along the path
+    M: float
+    dM: np.ndarray
+    U: float
+    arclength: float
+    iterations: int = 0
+    bordered_sign: float = 0.0   # sign of det [J; t]: constant on a regular path
+
+
+    @property
+    def T(self) -> float:
+        return float(self.x[-1])
+
+
+@dataclass
+class Event:
+    kind: str              # 'fold', 'moment_max', 'moment_zero', 'end', 'returned'
+    point: PathPoint
+    index: int             # the event lies between points index-1 and index of the path
+
+
+@dataclass
+class RawPath:
+    points: list
+    events: list
+    status: str            # 'reached_end', 'returned', 'stopped_at_fold', 'unresolved'
+    message: str
+    newton_iterations: int = 0
+    evaluations: int = 0
+    rejected_steps: int = 0
+
+    @property
+    def x(self):
+        return np.array([p.x for p in self.points])
+
+
+# ----------------------------------------------------------------------------- linear algebra
+def _tangent(J, t_prev):
+    n1 = J.shape[1]
+    A = np.empty((n1, n1))
+    A[:-1] = J
+    A[-1] = t_prev
+    rhs = np.zeros(n1)
+    rhs[-1] = 1.0
+    t = np.linalg.solve(A, rhs)
+    return t / np.linalg.norm(t)
+
+
+def _bordered_sign(J, t):
+    A = np.vstack([J, t])
+    return float(np.sign(np.linalg.det(A)))
+
+
+class _Counter:
+    def __init__(self, problem):
+        self.problem = problem
+        self.evaluations = 0
+        self.iterations = 0
+
+    def __call__(self, x):
+        self.evaluations += 1
+        return self.problem.evaluate(x)
+
+
+def _newton(f, x, constraint, opts, contraction=0.5):
+    """Newton on [H(x); c(x)] = 0 with c given as (value, gradient) by constraint(x)."""
+    dx_prev = math.inf
+    for it in range(1, opts.newton_max_iter + 1):
+        H, J, M, dM, U = f(x)
+        c, dc = constraint(x, M, dM)
+        A = np.vstack([J, dc])
+        r = np.concatenate([H, [c]])
+        try:
+            dx = np.linalg.solve(A, -r)
+        except np.linalg.LinAlgError as exc:
+            raise ConvergenceError(f"singular Newton matrix ({exc})") from None
+        x = x + dx
+        nd = float(np.max(np.abs(dx)))
+        f.iterations += 1
+        if not math.isfinite(nd):
+            raise ConvergenceError("Newton update is not finite")
+        if nd < opts.newton_tol:
+            H, J, M, dM, U = f(x)
+            return x, H, J, M, dM, U, it
+        if it >= 2 and nd > contraction * dx_prev and nd > 1e3 * opts.newton_tol:
+            raise ConvergenceError("Newton iteration stopped contracting")
+        dx_prev = nd
+    raise ConvergenceError(f"Newton did not converge in {opts.newton_max_iter} iterations")
+
+
+def correct_at(problem, x_guess, opts=None, fix_T=True):
+    """Solve H(x) = 0 with T fixed at x_guess[-1]; return (PathPoint without tangent, J)."""
+    opts = opts or ContinuationOptions()
+    f = _Counter(problem)
+    T = x_guess[-1]
+    e = np.zeros(len(x_guess))
+    e[-1] = 1.0
+    x, H, J, M, dM, U, it = _newton(f, np.array(x_guess, float),
+                                    lambda x, M, dM: (x[-1] - T, e), opts)
+    return PathPoint(x, np.full(len(x), np.nan), M, dM, U, 0.0, it), J
+
+
+# ----------------------------------------------------------------------------- the driver
+def continue_path(problem, x0, opts: ContinuationOptions | None = None, direction=None,
+                  arclength0=0.0, T_min=0.0) -> RawPath:
+    """Follow the solution curve of `problem` from x0 (a solution or a close guess).
+
+    direction : initial tangent orientation (n+1,); default: increasing T.
+    T_min : the path stops as 'returned' when T falls back below it.
+    """
+    opts = opts or ContinuationOptions()
+    f = _Counter(problem)
+    n1 = len(x0)
+    eT = np.zeros(n1)
+    eT[-1] = 1.0
+    d0 = eT if direction is None else np.asarray(direction, float)
+    T0 = float(x0[-1])
+    # first point: solve at fixed T
+    x, H, J, M, dM, U, it = _newton(f, np.array(x0, float), lambda x, M, dM: (x[-1] - T0, eT), opts)
+    t = _tangent(J, d0)
+    if t @ d0 < 0:
+        t = -t
+    pts = [PathPoint(x, t, M, dM, U, arclength0, it, _bordered_sign(J, t))]
+    events = []
+    h = opts.step_initial
+    rejected = 0
+    status, message = "unresolved", f"no end reached in {opts.max_steps} steps"
+    left_start = False
+
+    def on_hyperplane(xa, ta, s):
+        xp = xa + s * ta
+        return xp, (lambda x, M, dM: (float(ta @ (x - xp)), ta))
+
+    while len(pts) <= opts.max_steps:
+        A = pts[-1]
+        xp, cons = on_hyperplane(A.x, A.tangent, h)
+        try:
+            xb, H, J, M, dM, U, it = _newton(f, xp, cons, opts)
+            tb = _tangent(J, A.tangent)
+            turn = math.acos(max(-1.0, min(1.0, float(tb @ A.tangent))))
+            if turn > opts.max_turn:
+                raise ConvergenceError(f"tangent turned by {turn:.3f} rad")
+            sb = _bordered_sign(J, tb)
+            if sb != A.bordered_sign and h > opts.branch_step:
+                # a branch point, or a jump to a neighbouring branch: look closer
+                raise ConvergenceError("the bordered determinant changed sign")
+        except ConvergenceError as exc:
+            rejected += 1
+            h *= 0.5
+            if h < opts.step_min:
+                status, message = "unresolved", f"step fell below {opts.step_min:g} at T = {A.T:.6g}: {exc}"
+                break
+            continue
+        B = PathPoint(xb, tb, M, dM, U, A.arclength + float(np.linalg.norm(xb - A.x)), it, sb)
+        if sb != A.bordered_sign:
+            events.append(Event("branch_point", B, len(pts)))
+        # events between A and B, in order of arclength
+        found = _events_between(f, A, B, h, opts)
+        stop = None
+        for kind, P in found:
+            if kind == "end" and A.T < opts.T_end <= B.T:
+                stop = ("reached_end", "T reached its end value", P)
+                break
+            if kind == "returned" and left_start:
+                stop = ("returned", "the path came back to T = %g" % T_min, P)
+                break
+            if kind in ("end", "returned"):
+                continue
+            events.append(Event(kind, P, len(pts)))
+            if kind == "fold" and opts.stop_on_fold and P.tangent[-1] is not None:
+                if A.tangent[-1] > 0 >= B.tangent[-1]:
+                    stop = ("stopped_at_fold", "T turned back", P)
+                    break
+        if stop is not None:
+            status, message, P = stop
+            pts.append(P)
+            break
+        pts.append(B)
+        if B.T > T_min + 1e-9:
+            left_start = True
+        # step control
+        delta = float(np.linalg.norm(xb - xp))
+        fac_delta = math.sqrt(opts.target_predictor_error / max(delta, 1e-12))
+        fac_turn = opts.target_turn / max(turn, 1e-6)
+        fac_it = 0.5 if it > opts.target_iterations + 2 else 2.0
+        h = float(np.clip(h * min(fac_delta, fac_turn, fac_it), 0.5 * h, min(2.0 * h, opts.step_max)))
+    return RawPath(pts, events, status, message, f.iterations, f.evaluations, rejected)
+
+
+def _events_between(f, A, B, h, opts):
+    """Events in the step A -> B, each solved for, sorted by arclength."""
+    out = []
+    tests = [
+        ("fold", lambda P: P.tangent[-1]),
+        ("moment_max", lambda P: float(P.dM @ P.tangent)),
+        ("moment_zero", lambda P: P.M),
+        ("end", lambda P: P.T - opts.T_end),
+        ("returned", lambda P: P.T - 0.0),
+    ]
+    for kind, g in tests:
+        ga, gb = g(A), g(B)
+        if kind == "moment_max" and not (ga > 0 >= gb):
+            continue
+        if kind == "moment_zero" and (ga == 0.0 or ga * gb > 0):
+            continue
+        if kind in ("fold",) and ga * gb > 0:
+            continue
+        if kind in ("fold",) and ga == 0.0:
+            continue
+        if kind == "end" and not (ga < 0 <= gb):
+            continue
+        if kind == "returned" and not (ga > 0 >= gb):
+            continue
+        P = _locate(f, A, B, h, g, kind, opts)
+        if P is not None:
+            out.append((kind, P))
+    out.sort(key=lambda kp: kp[1].arclength)
+    return out
+
+
+def _point_on_step(f, A, s, opts, x_guess=None, constraint=None):
+    xp = A.x + s * A.tangent
+    if constraint is None:
+        constraint = lambda x, M, dM: (float(A.tangent @ (x - xp)), A.tangent)
+    x, H, J, M, dM, U, it = _newton(f, xp if x_guess is None else x_guess, constraint, opts)
+    t = _tangent(J, A.tangent)
+    return PathPoint(x, t, M, dM, U, A.arclength + float(np.linalg.norm(x - A.x)), it)
+
+
+def _locate(f, A, B, h, g, kind, opts):
+    """Solve g = 0 between A and B.  T-events and M = 0 are solved directly by Newton
+    with the event as the extra equation; folds and maxima of M by the Illinois method
+    on the arclength along the step."""
+    ga, gb = g(A), g(B)
+    w = ga / (ga - gb)
+    guess = A.x + w * (B.x - A.x)
+    try:
+        if kind in ("end", "returned"):
+            Tt = opts.T_end if kind == "end" else 0.0
+            e = np.zeros(len(A.x)); e[-1] = 1.0
+            return _point_on_step(f, A, w * h, opts, guess, lambda x, M, dM: (x[-1] - Tt, e))
+        if kind == "moment_zero":
+            return _point_on_step(f, A, w * h, opts, guess, lambda x, M, dM: (M, dM))
+    except ConvergenceError:
+        pass
+    # Illinois on s in (0, h)
+    sa, sb = 0.0, h
+    fa, fb = ga, gb
+    side = 0
+    P = None
+    for _ in range(60):
+        s = sb - fb * (sb - sa) / (fb - fa)
+        if not (min(sa, sb) < s < max(sa, sb)):
+            s = 0.5 * (sa + sb)
+        try:
+            P = _point_on_step(f, A, s, opts)
+        except ConvergenceError:
+            return None
+        fs = g(P)
+        if abs(fs) < opts.event_tol or abs(sb - sa) < 1e-14:
+            return P
+        if fs * fb < 0:
+            sa, fa = sb, fb
+            sb, fb = s, fs
+            side = 0
+        else:
+            sb, fb = s, fs
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return P

@@ -1,0 +1,72 @@
+"""Files of one transition run (the engine prints and draws nothing; this writes).
+
+    path.csv            loading history: theta, moment, energy, arclength, branch, unknowns
+    connected_path.csv  the connected path (through every fold)
+    summary.json        the summary of `Transition.summary()`
+    shape_initial.csv   whole-ring centreline x, y, z at T = 0
+    shape_final.csv     ... of the final, unloaded configuration
+    shape_saddle.csv    ... at the unstable M = 0 state (when there is one)
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["write_run", "default_run_dir", "write_json"]
+
+
+def default_run_dir(state: str, load: str, kn: float) -> Path:
+    return Path("outputs") / "run" / f"{state}-{load}-kn{kn:.4f}"
+
+
+def _clean(v):
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, (np.floating, float)):
+        v = float(v)
+        return v if math.isfinite(v) else None
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def write_json(path: Path, data: dict):
+    tmp = Path(str(path) + ".tmp")
+    tmp.write_text(json.dumps(_clean(data), indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def shape_frame(t, point) -> pd.DataFrame:
+    P = t.ring(point)
+    n = len(P) // t.model.loops
+    return pd.DataFrame({"x": P[:, 0], "y": P[:, 1], "z": P[:, 2],
+                         "loop": np.repeat(np.arange(t.model.loops), n)})
+
+
+def write_run(t, out: Path, plot: bool = True) -> dict:
+    """Write the files of one run into `out`; returns the summary written."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t.path_frame("history").to_csv(out / "path.csv", index=False, float_format="%.12g")
+    t.path_frame("connected").to_csv(out / "connected_path.csv", index=False, float_format="%.12g")
+    shape_frame(t, t.connected.points[0]).to_csv(out / "shape_initial.csv", index=False, float_format="%.9g")
+    if t.final is not None:
+        shape_frame(t, t.final).to_csv(out / "shape_final.csv", index=False, float_format="%.9g")
+    _, zero = t._moment_events()
+    if zero is not None:
+        shape_frame(t, zero.point).to_csv(out / "shape_saddle.csv", index=False, float_format="%.9g")
+    summary = t.summary()
+    write_json(out / "summary.json", summary)
+    if plot:
+        from .plots import plot_run
+        plot_run(t, out / "path.png")
+    return summary

@@ -1,0 +1,367 @@
+"""Relaxation of a quarter at fixed bending angle: constrained energy minimisation of the
+discrete rod, used to land after a snap and to release the ring at T = pi.
+
+With the forces zero (model.md) the quarter's energy depends only on its curvature and
+twist fields.  The quarter is cut into elements of constant curvature k_e (3 components);
+element e turns the frame by the rotation vector 2 pi l_e k_e (body frame).  Unknowns:
+
+    z = (k_1, ..., k_Ne, g [, T])
+
+g the left end's turn about its tangent (free unless the left end is loaded), T the loaded
+end's angle when the ring is released.  Constraint: the end frame equals the prescribed one,
+C(z) = vec(conj(q_target(T)) * q_end(z)) = 0 (3 equations).  Energy: the whole ring's
+U L/GJ (model.md), a diagonal quadratic in the k_e.
+
+The descent is damped dynamics (heavy ball with adaptive restart) in the metric of the
+elastic energy, projected on the constraint's tangent space and pulled back onto the
+constraint after every step.  Its fixed points are the discrete equilibria; the reduced
+Hessian of the Lagrangian on the constraint's tangent space judges their stability.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["DiscreteQuarter", "RelaxResult"]
+
+TWO_PI = 2.0 * math.pi
+
+
+# ----------------------------------------------------------------------------- quaternion kernels
+@njit(cache=True)
+def _qmul(a, b, out):
+    out[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3]
+    out[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2]
+    out[2] = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1]
+    out[3] = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]
+
+
+@njit(cache=True)
+def _qexp(v, out):
+    th = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    out[0] = math.cos(0.5 * th)
+    s = 0.5 if th < 1e-8 else math.sin(0.5 * th) / th
+    out[1] = s * v[0]
+    out[2] = s * v[1]
+    out[3] = s * v[2]
+
+
+@njit(cache=True)
+def _rotmat(q, R):
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    R[0, 0] = 1 - 2 * (q2 * q2 + q3 * q3); R[0, 1] = 2 * (q1 * q2 - q0 * q3); R[0, 2] = 2 * (q1 * q3 + q0 * q2)
+    R[1, 0] = 2 * (q1 * q2 + q0 * q3); R[1, 1] = 1 - 2 * (q1 * q1 + q3 * q3); R[1, 2] = 2 * (q2 * q3 - q0 * q1)
+    R[2, 0] = 2 * (q1 * q3 - q0 * q2); R[2, 1] = 2 * (q2 * q3 + q0 * q1); R[2, 2] = 1 - 2 * (q1 * q1 + q2 * q2)
+
+
+@njit(cache=True)
+def _right_jacobian(v, Jr):
+    th2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    th = math.sqrt(th2)
+    if th < 1e-6:
+        c1, c2 = 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
+    else:
+        c1 = (1.0 - math.cos(th)) / th2
+        c2 = (th - math.sin(th)) / (th2 * th)
+    # Jr = I - c1 [v]x + c2 [v]x^2
+    W = np.zeros((3, 3))
+    W[0, 1], W[0, 2], W[1, 2] = -v[2], v[1], -v[0]
+    W[1, 0], W[2, 0], W[2, 1] = v[2], -v[1], v[0]
+    W2 = W @ W
+    for i in range(3):
+        for j in range(3):
+            Jr[i, j] = (1.0 if i == j else 0.0) - c1 * W[i, j] + c2 * W2[i, j]
+
+
+@njit(cache=True)
+def _target(T, sign):
+    c, s = math.cos(0.5 * T), math.sin(0.5 * T)
+    r = 1.0 / math.sqrt(2.0)
+    return np.array([c * r, c * r, s * r, -s * r]), np.array([-s, -s, c, -c]) * (0.5 * r)
+
+
+@njit(cache=True)
+def _mismatch(qt, q, out):
+    # vec(conj(qt) * q)
+    w, x, y, z = qt[0], qt[1], qt[2], qt[3]
+    out[0] = -x * q[0] + w * q[1] + z * q[2] - y * q[3]
+    out[1] = -y * q[0] - z * q[1] + w * q[2] + x * q[3]
+    out[2] = -z * q[0] + y * q[1] - x * q[2] + w * q[3]
+
+
+@njit(cache=True)
+def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac):
+    """C (3,) and, if with_jac, dC/dz (3, nz).  T_index/g_index < 0: that value is fixed."""
+    ne = lens.shape[0]
+    nz = z.shape[0]
+    T = z[T_index] if T_index >= 0 else T_fixed
+    g = z[g_index] if g_index >= 0 else g_fixed
+    if g_index < 0 and g_sign != 0.0:
+        g = g_sign * T
+    Q = np.empty((ne + 1, 4))
+    Q[0, 0], Q[0, 1], Q[0, 2], Q[0, 3] = math.cos(0.5 * g), 0.0, 0.0, math.sin(0.5 * g)
+    e = np.empty(4)
+    v = np.empty(3)
+    for i in range(ne):
+        for c in range(3):
+            v[c] = TWO_PI * lens[i] * z[3 * i + c]
+        _qexp(v, e)
+        _qmul(Q[i], e, Q[i + 1])
+    qt, dqt = _target(T, 0.0)
+    C = np.empty(3)
+    _mismatch(qt, Q[ne], C)
+    A = np.zeros((3, nz))
+    if with_jac:
+        q = Q[ne]
+        # dC/dPhi for q_end -> exp(dPhi) q_end: (0, dPhi/2) * q
+        G = np.empty((4, 3))
+        G[0, 0], G[0, 1], G[0, 2] = -q[1], -q[2], -q[3]
+        G[1, 0], G[1, 1], G[1, 2] = q[0], q[3], -q[2]
+        G[2, 0], G[2, 1], G[2, 2] = -q[3], q[0], q[1]
+        G[3, 0], G[3, 1], G[3, 2] = q[2], -q[1], q[0]
+        Vq = np.empty((3, 4))
+        w, x, y, zz = qt[0], qt[1], qt[2], qt[3]
+        Vq[0, 0], Vq[0, 1], Vq[0, 2], Vq[0, 3] = -x, w, zz, -y
+        Vq[1, 0], Vq[1, 1], Vq[1, 2], Vq[1, 3] = -y, -zz, w, x
+        Vq[2, 0], Vq[2, 1], Vq[2, 2], Vq[2, 3] = -zz, y, -x, w
+        D = 0.5 * (Vq @ G)        # dC/dPhi, (3, 3)
+        R = np.empty((3, 3))
+        Jr = np.empty((3, 3))
+        for i in range(ne):
+            for c in range(3):
+                v[c] = TWO_PI * lens[i] * z[3 * i + c]
+            _rotmat(Q[i + 1], R)
+            _right_jacobian(v, Jr)
+            B = D @ (R @ Jr)
+            for r in range(3):
+                for c in range(3):
+                    A[r, 3 * i + c] = B[r, c] * TWO_PI * lens[i]
+        dgd = np.empty(3)
+        for r in range(3):
+            dgd[r] = D[r, 2]          # d/dg: global rotation about E3
+        if g_index >= 0:
+            for r in range(3):
+                A[r, g_index] = dgd[r]
+        if T_index >= 0:
+            Vd = np.empty((3, 4))
+            w, x, y, zz = dqt[0], dqt[1], dqt[2], dqt[3]
+            Vd[0, 0], Vd[0, 1], Vd[0, 2], Vd[0, 3] = -x, w, zz, -y
+            Vd[1, 0], Vd[1, 1], Vd[1, 2], Vd[1, 3] = -y, -zz, w, x
+            Vd[2, 0], Vd[2, 1], Vd[2, 2], Vd[2, 3] = -zz, y, -x, w
+            dT = Vd @ q
+            for r in range(3):
+                A[r, T_index] = dT[r]
+                if g_index < 0 and g_sign != 0.0:
+                    A[r, T_index] += g_sign * dgd[r]
+    return C, A
+
+
+@njit(cache=True)
+def energy_grad(z, lens, k0e, a, b, Mn, grad):
+    """Whole-ring energy without constants (per loop) and its gradient (nz,)."""
+    ne = lens.shape[0]
+    E = 0.0
+    for i in range(z.shape[0]):
+        grad[i] = 0.0
+    c = 4.0 * math.pi * math.pi
+    for i in range(ne):
+        d = z[3 * i] - k0e[i]
+        k2, k3 = z[3 * i + 1], z[3 * i + 2]
+        l2 = 2.0 * lens[i]
+        E += l2 * (c * (a * d * d + b * k2 * k2 + k3 * k3) + 4.0 * math.pi * Mn * d)
+        grad[3 * i] = l2 * (2.0 * c * a * d + 4.0 * math.pi * Mn)
+        grad[3 * i + 1] = l2 * 2.0 * c * b * k2
+        grad[3 * i + 2] = l2 * 2.0 * c * k3
+    return E
+
+
+@njit(cache=True)
+def _project_onto(z, minv, lens, Ti, Tf, gi, gf, gs, tol):
+    for _ in range(30):
+        C, A = constraint(z, lens, Ti, Tf, gi, gf, gs, True)
+        if np.max(np.abs(C)) < tol:
+            return True
+        AM = A * minv
+        S = AM @ A.T
+        mu = np.linalg.solve(S, C)
+        z -= AM.T @ mu
+    return False
+
+
+@njit(cache=True)
+def relax_kernel(z, minv, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, step, beta, gtol, max_iter):
+    """Damped dynamics to a constrained local minimum.  Returns (z, iterations, |grad|_M, lam)."""
+    nz = z.shape[0]
+    grad = np.empty(nz)
+    vel = np.zeros(nz)
+    _project_onto(z, minv, lens, Ti, Tf, gi, gf, gs, 1e-14)
+    E_old = energy_grad(z, lens, k0e, a, b, Mn, grad)
+    lam = np.zeros(3)
+    gn = np.inf
+    it = 0
+    for it in range(1, max_iter + 1):
+        C, A = constraint(z, lens, Ti, Tf, gi, gf, gs, True)
+        E = energy_grad(z, lens, k0e, a, b, Mn, grad)
+        AM = A * minv
+        S = AM @ A.T
+        lam = np.linalg.solve(S, AM @ grad)
+        d = -(grad - A.T @ lam) * minv          # projected descent direction, metric M
+        gn = math.sqrt(np.sum(d * d / minv))
+        if gn < gtol:
+            break
+        if E > E_old:                           # adaptive restart of the momentum
+            vel[:] = 0.0
+        E_old = E
+        # keep the velocity tangent to the constraint
+        vel -= AM.T @ np.linalg.solve(S, A @ vel)
+        vel = beta * vel + step * d
+        z += vel
+        _project_onto(z, minv, lens, Ti, Tf, gi, gf, gs, 1e-14)
+    return z, it, gn, lam
+
+
+# ----------------------------------------------------------------------------- python side
+class RelaxResult:
+    def __init__(self, z, iterations, residual, lam, converged):
+        self.z = z
+        self.iterations = iterations
+        self.residual = residual
+        self.multiplier = lam
+        self.converged = converged
+
+
+class DiscreteQuarter:
+    """A quarter model cut into elements for relaxation and stability.
+
+    n : elements per unit edge (elements per segment as bvp.steps_per_segment).
+    """
+
+    def __init__(self, model, n: int = 24, left_sign: float = 1.0):
+        from .bvp import steps_per_segment
+        self.model = model
+        self.per_segment = steps_per_segment(model.xi, model.k0, n)
+        self.lens = np.repeat(model.xi / self.per_segment, self.per_segment).astype(float)
+        self.k0e = np.repeat(model.k0, self.per_segment).astype(float)
+        self.ne = len(self.lens)
+        self.left_sign = left_sign
+        K = 2.0 * self.lens[:, None] * 8.0 * math.pi**2 * np.array([model.a, model.b, 1.0])[None, :]
+        self._mdiag_k = K.ravel()
+        self._g_weight = 8.0 * math.pi**2 * model.a * model.length * 0.05
+
+    # layout -----------------------------------------------------------------
+    def layout(self, free_T: bool):
+        """(nz, T_index, g_index, g_sign) for the variable vector."""
+        nz = 3 * self.ne
+        gi = -1
+        gs = 0.0
+        if self.model.left_prescribed:
+            gs = self.left_sign
+        else:
+            gi = nz
+            nz += 1
+        Ti = -1
+        if free_T:
+            Ti = nz
+            nz += 1
+        return nz, Ti, gi, gs
+
+    def metric_inverse(self, free_T):
+        nz, Ti, gi, _ = self.layout(free_T)
+        m = np.empty(nz)
+        m[: 3 * self.ne] = self._mdiag_k
+        if gi >= 0:
+            m[gi] = self._g_weight
+        if Ti >= 0:
+            m[Ti] = self._g_weight
+        return 1.0 / m
+
+    def pack(self, k_elements, g, T, free_T):
+        nz, Ti, gi, _ = self.layout(free_T)
+        z = np.empty(nz)
+        z[: 3 * self.ne] = np.asarray(k_elements, float).ravel()
+        if gi >= 0:
+            z[gi] = g
+        if Ti >= 0:
+            z[Ti] = T
+        return z
+
+    def unpack(self, z, T_fixed, free_T):
+        nz, Ti, gi, gs = self.layout(free_T)
+        T = z[Ti] if Ti >= 0 else T_fixed
+        g = z[gi] if gi >= 0 else gs * T
+        return z[: 3 * self.ne].reshape(self.ne, 3), g, T
+
+    # physics ----------------------------------------------------------------
+    def energy(self, z):
+        grad = np.empty(len(z))
+        m = self.model
+        E = energy_grad(z, self.lens, self.k0e, m.a, m.b, m.Mn, grad)
+        return m.loops * (E + 2.0 * m.Mn**2 * m.length / m.a)
+
+    def constraint(self, z, T_fixed, free_T, with_jac=True):
+        nz, Ti, gi, gs = self.layout(free_T)
+        return constraint(z, self.lens, Ti, T_fixed, gi, 0.0, gs, with_jac)
+
+    def relax(self, z0, T_fixed, free_T=False, gtol=1e-9, max_iter=200_000, step=0.5, beta=0.9):
+        nz, Ti, gi, gs = self.layout(free_T)
+        m = self.model
+        z = np.array(z0, float)
+        z, it, gn, lam = relax_kernel(z, self.metric_inverse(free_T), self.lens, self.k0e,
+                                      m.a, m.b, m.Mn, Ti, T_fixed, gi, 0.0, gs,
+                                      step, beta, gtol, max_iter)
+        return RelaxResult(z, int(it), float(gn), lam, bool(gn < gtol))
+
+    def reduced_hessian_eigenvalues(self, z, T_fixed, free_T=False, eps=1e-6):
+        """Eigenvalues of the Lagrangian's Hessian on the constraint's tangent space, in
+        the energy metric (dimensionless; > 0 for a stable equilibrium)."""
+        nz, Ti, gi, gs = self.layout(free_T)
+        m = self.model
+        minv = self.metric_inverse(free_T)
+        grad = np.empty(nz)
+        energy_grad(z, self.lens, self.k0e, m.a, m.b, m.Mn, grad)
+        C, A = constraint(z, self.lens, Ti, T_fixed, gi, 0.0, gs, True)
+        lam = np.linalg.lstsq(A.T, grad, rcond=None)[0]
+
+        def lag_grad(zz):
+            gg = np.empty(nz)
+            energy_grad(zz, self.lens, self.k0e, m.a, m.b, m.Mn, gg)
+            _, AA = constraint(zz, self.lens, Ti, T_fixed, gi, 0.0, gs, True)
+            return gg - AA.T @ lam
+
+        H = np.empty((nz, nz))
+        for j in range(nz):
+            dz = np.zeros(nz)
+            dz[j] = eps
+            H[:, j] = (lag_grad(z + dz) - lag_grad(z - dz)) / (2 * eps)
+        H = 0.5 * (H + H.T)
+        # tangent space basis in metric coordinates w = M^{1/2} z
+        s = np.sqrt(minv)
+        Hs = (H * s[:, None]) * s[None, :]
+        As = A * s[None, :]
+        Qf, _ = np.linalg.qr(As.T, mode="complete")
+        Z = Qf[:, 3:]
+        return np.linalg.eigvalsh(Z.T @ Hs @ Z)
+
+
+def sample_elements(problem, dq: DiscreteQuarter, x) -> np.ndarray:
+    """Curvatures (ne, 3) of the continuous solution x at the elements' midpoints."""
+    from .bvp import RK_A, RK_B, trajectory13
+    m = problem.model
+    Y, _, _ = trajectory13(problem.full_initial(x), np.ascontiguousarray(m.xi),
+                           np.ascontiguousarray(m.k0), 2 * dq.per_segment, m.a, m.b, m.Mn,
+                           RK_A, RK_B)
+    idx = []
+    off = 0
+    for nj in dq.per_segment:
+        idx.extend(off + 2 * np.arange(nj) + 1)
+        off += 2 * nj
+    return Y[np.array(idx), 3:6]
+
+
+def left_unknowns(dq: DiscreteQuarter, k_elements, g, prescribed: bool):
+    """Shooting unknowns at the free end from element curvatures (linear extrapolation)."""
+    k = np.asarray(k_elements)
+    k_left = 1.5 * k[0] - 0.5 * k[1]
+    return np.array([k_left[0], k_left[1], k_left[2] if prescribed else g])

@@ -1,0 +1,118 @@
+"""What the ring does where its branch ends: landing after a snap, and the release at T = pi.
+
+Under a prescribed, increasing bending angle the ring leaves its branch at a fold (T turns
+back) or where the branch loses stability at a branch point.  It jumps, at that T, to
+another stable equilibrium.  `land` finds it: starting from the state just past the fold
+along the path (the side the unstable mode points to), it sets T a little past the fold,
+relaxes the discrete rod to a constrained energy minimum (relax.py), polishes the result with
+Newton on the shooting problem, and checks that the landing is stable and is not the
+branch just left.  `release` does the same with the loaded end free, at T = pi, for a ring
+that still carries a moment there.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .continuation import ContinuationOptions, ConvergenceError, PathPoint, _Counter, _newton, \
+    _tangent, correct_at
+from .relax import DiscreteQuarter, left_unknowns, sample_elements
+
+__all__ = ["Landing", "land", "release", "SnapError"]
+
+
+class SnapError(RuntimeError):
+    """The landing could not be found; the message says why."""
+
+
+@dataclass
+class Landing:
+    point: PathPoint          # the polished equilibrium (with tangent along increasing T)
+    theta_from: float         # T where the branch ended
+    theta_to: float           # T of the landing
+    energy_from: float
+    energy_to: float
+    relax_iterations: int
+    min_eigenvalue: float     # of the discrete reduced Hessian (> 0: stable)
+    offset: float             # T offset used
+
+
+def _stability(dq, z, T, free_T):
+    ev = dq.reduced_hessian_eigenvalues(z, T, free_T)
+    return float(ev[0])
+
+
+def land(problem, dq: DiscreteQuarter, start: PathPoint, nudge: PathPoint, offset: float = 0.01,
+         opts: ContinuationOptions | None = None, max_tries: int = 3) -> Landing:
+    """Land after the branch ends at `start` (fold or branch point).
+
+    nudge : a point just past `start` along the path (on the unstable side); the relaxation
+        starts from its shape with T set to start.T + offset.
+    offset is tripled (up to max_tries times) when the relaxation settles back next to the
+    branch just left: the discrete rod's own fold lies slightly off the exact one.
+    """
+    opts = opts or ContinuationOptions()
+    m = problem.model
+    k_el = sample_elements(problem, dq, nudge.x)
+    g = nudge.x[2]
+    reason = "no try made"
+    for _ in range(max_tries):
+        T1 = start.T + offset
+        z0 = dq.pack(k_el, g, T1, False)
+        rel = dq.relax(z0, T1, False)
+        if not rel.converged:
+            reason = f"relaxation at T = {T1:.6g} did not converge ({rel.residual:.2e})"
+            offset *= 3.0
+            continue
+        kz, gz, _ = dq.unpack(rel.z, T1, False)
+        x0 = np.concatenate([left_unknowns(dq, kz, gz, m.left_prescribed), [T1]])
+        try:
+            pt, J = correct_at(problem, x0, opts)
+        except ConvergenceError as exc:
+            reason = f"Newton polish of the relaxed state failed ({exc})"
+            offset *= 3.0
+            continue
+        same_branch = (pt.U > start.U - 1e-9 * max(1.0, abs(start.U))
+                       and np.linalg.norm(pt.x[:-1] - start.x[:-1]) < 0.05)
+        if same_branch:
+            reason = "the relaxation settled on the branch just left"
+            offset *= 3.0
+            continue
+        lam = _stability(dq, rel.z, T1, False)
+        if lam <= 0:
+            reason = f"the landing state is not stable (eigenvalue {lam:.3g})"
+            offset *= 3.0
+            continue
+        e = np.zeros(len(pt.x)); e[-1] = 1.0
+        t = _tangent(J, e)
+        if t[-1] < 0:
+            t = -t
+        pt.tangent = t
+        return Landing(pt, start.T, T1, start.U, pt.U, rel.iterations, lam, offset)
+    raise SnapError(reason)
+
+
+def release(problem, dq: DiscreteQuarter, end: PathPoint, opts: ContinuationOptions | None = None):
+    """The unloaded equilibrium the ring falls into when its loaded ends are let go at `end`.
+
+    Returns (PathPoint with M = 0, min eigenvalue with the end free, relax iterations).
+    """
+    opts = opts or ContinuationOptions()
+    m = problem.model
+    k_el = sample_elements(problem, dq, end.x)
+    z0 = dq.pack(k_el, end.x[2], end.T, True)
+    rel = dq.relax(z0, end.T, True)
+    if not rel.converged:
+        raise SnapError(f"release relaxation did not converge ({rel.residual:.2e})")
+    kz, gz, Tz = dq.unpack(rel.z, end.T, True)
+    x0 = np.concatenate([left_unknowns(dq, kz, gz, m.left_prescribed), [Tz]])
+    f = _Counter(problem)
+    try:
+        x, H, J, M, dM, U, it = _newton(f, x0, lambda x, M, dM: (M, dM), opts)
+    except ConvergenceError as exc:
+        raise SnapError(f"Newton polish of the released state failed ({exc})") from None
+    lam = _stability(dq, rel.z, Tz, True)
+    pt = PathPoint(x, np.full(len(x), np.nan), M, dM, U, end.arclength, it)
+    return pt, lam, rel.iterations

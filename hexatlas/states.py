@@ -1,0 +1,172 @@
+"""The ring and its quarter models (model.md, paper Fig. A1).
+
+A quarter is a list of segments (dimensionless length xi = l/L, initial curvature
+k0 = L kappa0 / 2 pi), listed from the free symmetry end (left) to the loaded point
+(right); in the planar initial state the tangent turns by exactly +90 degrees along it.
+The stored moment Mn = 2 pi a (k0_edge - kn) is common to every segment.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .section import stiffness_ratios
+
+__all__ = ["Ring", "QuarterModel", "quarter_model", "STATES", "LOADS", "STRESS_FREE_KN"]
+
+#: state name -> (edge k0 inside the model, corner sign, loops solved as one)
+_STATE_TABLE = {
+    "star": (-1.0 / 3.0, +1.0, 1),
+    "daisy": (+2.0 / 3.0, -1.0, 1),
+    "line": (0.0, +1.0, 3),
+    "eight": (+1.0, -1.0, 3),
+}
+STATES = tuple(_STATE_TABLE)
+LOADS = ("corner", "edge", "corner+edge")
+#: natural curvature (paper convention) at which each state is stress-free
+STRESS_FREE_KN = {"star": 1.0 / 3.0, "daisy": 2.0 / 3.0, "line": 0.0, "eight": 1.0}
+#: the full names of the states, as model.md names final states
+STATE_NAMES = {"star": "star-hexagram", "daisy": "daisy-hexagram",
+               "line": "3-loop-line", "eight": "3-loop-8"}
+
+
+@dataclass(frozen=True)
+class Ring:
+    """A curved-sided hexagram ring: edge length L, cross-section h x t, corner radius r.
+
+    Only h/t and nu enter the dimensionless problem (through a and b); r/L sets the
+    corners; the thickness t (in mm) is used to judge edge contact between lobes.
+    """
+
+    h_over_t: float = 4.0
+    poisson: float = 1.0 / 3.0
+    corner_radius_mm: float = 1.0
+    edge_length_mm: float = 200.0
+    thickness_mm: float = 0.5
+
+    def __post_init__(self):
+        for name in ("h_over_t", "corner_radius_mm", "edge_length_mm", "thickness_mm"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        if not -1.0 < self.poisson < 0.5:
+            raise ValueError(f"poisson must lie in (-1, 0.5), got {self.poisson!r}")
+        if self.corner_radius_mm * math.pi >= self.edge_length_mm:
+            raise ValueError("corner_radius_mm is too large for edge_length_mm")
+
+    @property
+    def stiffness(self) -> tuple[float, float]:
+        """(a, b) = (EI1/GJ, EI2/GJ)."""
+        return stiffness_ratios(self.h_over_t, self.poisson)
+
+    @property
+    def corner_length(self) -> float:
+        """Dimensionless length of one corner, lc = pi r / L (a half turn)."""
+        return math.pi * self.corner_radius_mm / self.edge_length_mm
+
+    @property
+    def corner_curvature(self) -> float:
+        """Dimensionless curvature of a corner, kc = L / (2 pi r)."""
+        return self.edge_length_mm / (2.0 * math.pi * self.corner_radius_mm)
+
+    @property
+    def thickness(self) -> float:
+        """Rod thickness t / L (in-plane), dimensionless."""
+        return self.thickness_mm / self.edge_length_mm
+
+    def as_dict(self) -> dict:
+        return {"h_over_t": self.h_over_t, "poisson": self.poisson,
+                "corner_radius_mm": self.corner_radius_mm,
+                "edge_length_mm": self.edge_length_mm, "thickness_mm": self.thickness_mm}
+
+
+@dataclass(frozen=True)
+class QuarterModel:
+    """One symmetry-reduced quarter of a state under a load (model.md's table).
+
+    Attributes
+    ----------
+    xi, k0 : arrays (m,)
+        Dimensionless segment lengths and initial curvatures, left (free symmetry end)
+        to right (loaded point).
+    kinds : tuple of str
+        'edge' or 'corner' per segment (for plotting and classification).
+    a, b : float
+        EI1/GJ and EI2/GJ.
+    Mn : float
+        Stored moment M_n L / GJ = 2 pi a (k0_edge - kn_model), common to all segments.
+    loops : int
+        3 for the 3-loop states solved as one loop (energy and moment scale by 3), else 1.
+    left_prescribed : bool
+        True when the left end's rotation about its tangent is prescribed (corner+edge).
+    """
+
+    state: str
+    load: str
+    kn: float
+    ring: Ring
+    xi: np.ndarray
+    k0: np.ndarray
+    kinds: tuple
+    a: float
+    b: float
+    Mn: float
+    kn_model: float
+    edge_k0: float
+    loops: int
+    left_prescribed: bool = False
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def length(self) -> float:
+        """Lq, the quarter's dimensionless length."""
+        return float(self.xi.sum())
+
+    @property
+    def energy_initial(self) -> float:
+        """U L/GJ of the whole ring in the planar initial state: loops * 2 Mn^2 Lq / a."""
+        return self.loops * 2.0 * self.Mn**2 * self.length / self.a
+
+    def key(self) -> dict:
+        return {"state": self.state, "load": self.load, "kn": self.kn, **self.ring.as_dict()}
+
+
+def quarter_model(state: str, load: str, kn: float, ring: Ring | None = None) -> QuarterModel:
+    """Build the quarter model of `state` under `load` for natural curvature `kn`.
+
+    `kn` is L kappa_n / 2 pi in the paper's (Part I) convention: the star is stress-free
+    at +1/3, the daisy at +2/3, the line at 0, the "8" at +1.  Inside the star model the
+    edges carry k0 = -1/3, so kn enters negated there; the other states take it as given.
+
+    Corner bend: half edge, corner, edge, half corner (star, daisy); half edge, half corner
+    (line, "8").  Edge bend: the same segments reversed.  corner+edge: the corner-bend
+    quarter with the left end (a mid-edge) turned as well.
+    """
+    ring = ring or Ring()
+    if state not in _STATE_TABLE:
+        raise ValueError(f"unknown state {state!r}; expected one of {', '.join(STATES)}")
+    if load not in LOADS:
+        raise ValueError(f"unknown load {load!r}; expected one of {', '.join(LOADS)}")
+    if not math.isfinite(kn):
+        raise ValueError(f"kn must be finite, got {kn!r}")
+    edge_k0, corner_sign, loops = _STATE_TABLE[state]
+    lc, kc = ring.corner_length, corner_sign * ring.corner_curvature
+    if loops == 1:
+        segs = [(0.5, edge_k0, "edge"), (lc, kc, "corner"), (1.0, edge_k0, "edge"),
+                (0.5 * lc, kc, "corner")]
+    else:
+        segs = [(0.5, edge_k0, "edge"), (0.5 * lc, kc, "corner")]
+    if load == "edge":
+        segs = segs[::-1]
+    kn_model = -kn if state == "star" else kn
+    a, b = ring.stiffness
+    Mn = 2.0 * math.pi * a * (edge_k0 - kn_model)
+    return QuarterModel(
+        state=state, load=load, kn=float(kn), ring=ring,
+        xi=np.array([s[0] for s in segs], dtype=float),
+        k0=np.array([s[1] for s in segs], dtype=float),
+        kinds=tuple(s[2] for s in segs), a=a, b=b, Mn=Mn, kn_model=kn_model,
+        edge_k0=edge_k0, loops=loops, left_prescribed=(load == "corner+edge"),
+    )

@@ -1,0 +1,324 @@
+"""One transition: the ring bent from T = 0 to T = pi, as a path, its events, its snaps and
+the state it ends in.
+
+Two paths are computed:
+
+* the *connected* path, continued from the planar state through every fold until it
+  reaches T = pi, comes back to T = 0, or the solver fails;
+* the *loading history* under a prescribed, increasing T: the connected path up to its
+  first fold, then, snap after snap, the branch the ring lands on (snaps.py), up to T = pi,
+  where a ring still carrying a moment is released to the unloaded state it falls into.
+
+The final state is named from that unloaded configuration's shape (classify.py).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .bvp import ReducedShooting, steps_for_tolerance
+from .classify import Features, classify_features, shape_features
+from .continuation import (ContinuationOptions, ConvergenceError, Event, PathPoint, RawPath,
+                           _Counter, _newton, _point_on_step, continue_path, correct_at)
+from .relax import DiscreteQuarter
+from .shapes import QuarterShape, quarter_shape, ring_centreline
+from .snaps import Landing, SnapError, land, release
+from .states import QuarterModel, Ring, quarter_model
+
+__all__ = ["Transition", "transition", "DEFAULT_TOL"]
+
+DEFAULT_TOL = 1e-8
+MAX_SNAPS = 8
+
+
+@dataclass
+class Transition:
+    """Result of `transition`.
+
+    Attributes
+    ----------
+    model : the quarter model solved
+    tol : requested relative tolerance; n : resolution used (steps per unit edge)
+    connected : RawPath of the connected path
+    history : list of RawPath, the branches followed under increasing T
+    snaps : list of Landing (one per snap)
+    final : PathPoint of the unloaded final configuration (None if unresolved)
+    final_state, edge_contact, features : its name, contact flag and shape features
+    status : 'ok' or 'unresolved'; message : why, when unresolved
+    """
+
+    model: QuarterModel
+    tol: float
+    n: int
+    problem: ReducedShooting
+    connected: RawPath
+    history: list = field(default_factory=list)
+    snaps: list = field(default_factory=list)
+    final: PathPoint | None = None
+    released: bool = False
+    final_state: str = "unresolved"
+    edge_contact: bool | None = None
+    features: Features | None = None
+    final_min_eigenvalue: float | None = None
+    status: str = "ok"
+    message: str = ""
+    error_estimates: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    # ------------------------------------------------------------------ events
+    def _events(self, kind, path=None):
+        path = path or self.connected
+        return [e for e in path.events if e.kind == kind]
+
+    @property
+    def folds(self) -> list:
+        """T (rad) of every fold of the connected path."""
+        return [e.point.T for e in self._events("fold")]
+
+    @property
+    def reached_pi(self) -> bool:
+        """Whether the connected path reached T = pi."""
+        return self.connected.status == "reached_end"
+
+    @property
+    def path_end(self) -> str:
+        return {"reached_end": "reached_pi"}.get(self.connected.status, self.connected.status)
+
+    def _moment_events(self):
+        """(moment maximum event, first M = 0 after it) on the connected path."""
+        evs = [e for e in self.connected.events if e.kind in ("moment_max", "moment_zero")]
+        mx = None
+        for e in evs:
+            if e.kind == "moment_max" and (mx is None or e.point.M > mx.point.M):
+                # keep the largest maximum that precedes the first zero after it
+                mx_candidate = e
+                zero = next((z for z in evs if z.kind == "moment_zero"
+                             and z.point.arclength > e.point.arclength
+                             and z.point.T < math.pi - 1e-9), None)
+                if mx is None or zero is not None or mx_candidate.point.M > mx.point.M:
+                    mx = mx_candidate
+        if mx is None:
+            return None, None
+        zero = next((z for z in evs if z.kind == "moment_zero" and z.point.arclength > mx.point.arclength
+                     and abs(z.point.T - math.pi) > 1e-9), None)
+        return mx, zero
+
+    @property
+    def energy_initial(self) -> float:
+        return self.connected.points[0].U
+
+    @property
+    def energy_final(self) -> float | None:
+        return None if self.final is None else self.final.U
+
+    @property
+    def barrier(self) -> float | None:
+        """U at the first M = 0 after the maximum of M, minus U(0) (connected path)."""
+        _, zero = self._moment_events()
+        return None if zero is None else zero.point.U - self.energy_initial
+
+    # ------------------------------------------------------------------ tables and shapes
+    def path_frame(self, which: str = "history"):
+        """The path as a DataFrame: theta, moment, energy, arclength, branch, and the
+        shooting unknowns (k1_0, k2_0, g_or_k3_0)."""
+        import pandas as pd
+        paths = self.history if which == "history" else [self.connected]
+        rows = []
+        for b, p in enumerate(paths):
+            for P in p.points:
+                rows.append((P.T, P.M, P.U, P.arclength, b, *P.x[:-1]))
+        cols = ["theta", "moment", "energy", "arclength", "branch", "k1_0", "k2_0",
+                "k3_0" if self.model.left_prescribed else "g"]
+        return pd.DataFrame(rows, columns=cols)
+
+    def shape(self, point: PathPoint, n_out: int = 64) -> QuarterShape:
+        return quarter_shape(self.problem, point.x, n_out)
+
+    def ring(self, point: PathPoint, n_out: int = 64):
+        """Whole-ring centreline (m, 3) at a path point (3-loop states: the loop x 3)."""
+        P, _ = ring_centreline(self.shape(point, n_out), self.model.loops)
+        return P
+
+    def summary(self) -> dict:
+        mx, zero = self._moment_events()
+        m = self.model
+        hist_folds = [L.theta_from for L in self.snaps]
+        return {
+            "state": m.state, "load": m.load, "kn": m.kn,
+            "ring": m.ring.as_dict(), "a": m.a, "b": m.b, "Mn": m.Mn,
+            "tol": self.tol, "resolution": self.n,
+            "status": self.status, "message": self.message,
+            "reached_pi": self.reached_pi, "path_end": self.path_end,
+            "final_state": self.final_state, "edge_contact": self.edge_contact,
+            "released": self.released,
+            "barrier": self.barrier,
+            "moment_max": None if mx is None else mx.point.M,
+            "theta_moment_max": None if mx is None else mx.point.T,
+            "theta_moment_zero": None if zero is None else zero.point.T,
+            "folds": self.folds,
+            "branch_points": [e.point.T for e in self._events("branch_point")],
+            "snaps": len(self.snaps), "snap_thetas": hist_folds,
+            "snap_landings": [L.theta_to for L in self.snaps],
+            "energy_initial": self.energy_initial, "energy_final": self.energy_final,
+            "moment_final": None if self.final is None else self.final.M,
+            "theta_final": None if self.final is None else self.final.T,
+            "final_min_eigenvalue": self.final_min_eigenvalue,
+            "features": None if self.features is None else self.features.as_dict(),
+            "steps": sum(len(p.points) for p in [self.connected] + self.history[1:]),
+            "newton_iterations": self.connected.newton_iterations
+            + sum(p.newton_iterations for p in self.history[1:]),
+            "seconds": self.seconds,
+            "error_estimate": self.error_estimates.get("barrier"),
+            "error_estimates": self.error_estimates,
+        }
+
+
+def _options(tol: float, **kw) -> ContinuationOptions:
+    return ContinuationOptions(newton_tol=min(1e-11, tol * 1e-3), event_tol=min(1e-12, tol * 1e-4), **kw)
+
+
+def _first_forward_fold(path: RawPath):
+    for e in path.events:
+        if e.kind == "fold" and path.points[e.index - 1].tangent[-1] > 0:
+            return e
+    return None
+
+
+def _truncate(path: RawPath, event: Event) -> RawPath:
+    pts = path.points[: event.index] + [event.point]
+    evs = [e for e in path.events if e.index < event.index
+           or (e.index == event.index and e.point.arclength <= event.point.arclength)]
+    return RawPath(pts, evs, "snap", f"fold at T = {event.point.T:.6g}",
+                   path.newton_iterations, path.evaluations, path.rejected_steps)
+
+
+def _estimate_errors(t: Transition, opts) -> dict:
+    """|Q_n - Q_2n| for the reported quantities, re-solving each at double resolution."""
+    fine = t.problem.refined(2.0)
+    out = {}
+    mx, zero = t._moment_events()
+    f = _Counter(fine)
+    try:
+        if zero is not None:
+            x, H, J, M, dM, U, _ = _newton(f, zero.point.x, lambda x, M, dM: (M, dM), opts)
+            out["barrier"] = abs((U - t.energy_initial) - t.barrier)
+            out["theta_moment_zero"] = abs(x[-1] - zero.point.T)
+        if mx is not None:
+            P, _ = correct_at(fine, mx.point.x, opts)
+            out["moment_max"] = abs(P.M - mx.point.M)
+        if t.final is not None:
+            if t.released:
+                x, H, J, M, dM, U, _ = _newton(f, t.final.x, lambda x, M, dM: (M, dM), opts)
+                out["energy_final"] = abs(U - t.final.U)
+            else:
+                P, _ = correct_at(fine, t.final.x, opts)
+                out["energy_final"] = abs(P.U - t.final.U)
+    except ConvergenceError:
+        pass
+    return out
+
+
+def transition(state: str, load: str, kn: float, ring: Ring | None = None, tol: float = DEFAULT_TOL,
+               snaps: bool = True, estimate_error: bool = True, left_sign: float = 1.0,
+               relax_resolution: int = 48, snap_offset: float = 0.01) -> Transition:
+    """Bend the ring in `state` at `load` from T = 0 to pi; see the module docstring.
+
+    Parameters
+    ----------
+    state : 'star', 'daisy', 'line' or 'eight'
+    load : 'corner', 'edge' or 'corner+edge'
+    kn : natural curvature L kappa_n / 2 pi, paper (Part I) convention
+    ring : ring parameters (default: the paper's, h/t = 4, nu = 1/3, r = 1 mm, L = 200 mm)
+    tol : relative tolerance of the reported quantities; sets the resolution
+    snaps : follow snaps and the release at T = pi to the final state (else stop at the
+        connected path)
+    """
+    if not (isinstance(tol, float) or isinstance(tol, int)) or not 1e-14 <= tol <= 1e-2:
+        raise ValueError(f"tol must lie in [1e-14, 1e-2], got {tol!r}")
+    t0 = time.perf_counter()
+    model = quarter_model(state, load, kn, ring)
+    n = steps_for_tolerance(tol)
+    problem = ReducedShooting(model, n, left_sign)
+    opts = _options(tol)
+    connected = continue_path(problem, problem.planar_start(), opts)
+    t = Transition(model=model, tol=tol, n=n, problem=problem, connected=connected)
+    if connected.status == "unresolved" and not _first_forward_fold(connected):
+        t.status, t.message = "unresolved", connected.message
+    if snaps and t.status == "ok":
+        _follow_history(t, opts, relax_resolution, snap_offset)
+    elif t.status == "ok":
+        t.history = [connected]
+        if connected.status == "reached_end":
+            t.final = connected.points[-1]
+            _name_final(t, None)
+        else:
+            t.final_state = "returned" if connected.status == "returned" else "unresolved"
+    if estimate_error and t.status == "ok":
+        t.error_estimates = _estimate_errors(t, opts)
+    t.seconds = time.perf_counter() - t0
+    return t
+
+
+def _follow_history(t: Transition, opts, relax_resolution, snap_offset):
+    problem = t.problem
+    dq = DiscreteQuarter(t.model, relax_resolution, problem.left_sign)
+    path = t.connected
+    fold_opts = ContinuationOptions(**{**opts.__dict__, "stop_on_fold": True})
+    for _ in range(MAX_SNAPS + 1):
+        fold = _first_forward_fold(path)
+        if fold is None:
+            if path.status != "reached_end":
+                t.status, t.message = "unresolved", f"branch {len(t.history)}: {path.message}"
+                t.history.append(path)
+                return
+            t.history.append(path)
+            break
+        t.history.append(_truncate(path, fold))
+        f = _Counter(problem)
+        try:
+            nudge = _point_on_step(f, fold.point, 0.02, opts)
+            landing = land(problem, dq, fold.point, nudge, snap_offset, opts)
+        except (SnapError, ConvergenceError) as exc:
+            t.status, t.message = "unresolved", f"snap at T = {fold.point.T:.6g}: {exc}"
+            return
+        t.snaps.append(landing)
+        path = continue_path(problem, landing.point.x, fold_opts, direction=landing.point.tangent,
+                             arclength0=fold.point.arclength)
+    else:
+        t.status, t.message = "unresolved", f"more than {MAX_SNAPS} snaps"
+        return
+    end = t.history[-1].points[-1]
+    t.final = end
+    _name_final(t, dq)
+
+
+def _name_final(t: Transition, dq, check_stability: bool = False):
+    """Release the ring at T = pi if it still carries a moment there, then name the
+    unloaded configuration."""
+    end = t.final
+    m = t.model
+    scale = max(1.0, abs(m.Mn), 2 * math.pi * m.a) * m.loops
+    if dq is not None and abs(end.M) > 1e-7 * scale:
+        try:
+            end, lam, _ = release(t.problem, dq, end)
+        except SnapError as exc:
+            t.status, t.message = "unresolved", f"release at T = pi: {exc}"
+            t.final = None
+            return
+        t.released = True
+        t.final = end
+        t.final_min_eigenvalue = float(lam)
+    elif dq is not None and check_stability:
+        z = dq.pack(_sample(t, dq, end), end.x[2], end.T, True)
+        t.final_min_eigenvalue = float(dq.reduced_hessian_eigenvalues(z, end.T, True)[0])
+    shp = quarter_shape(t.problem, t.final.x, 96)
+    t.features = shape_features(shp, m.loops, m.ring.thickness)
+    t.final_state, t.edge_contact = classify_features(t.features)
+
+
+def _sample(t, dq, point):
+    from .relax import sample_elements
+    return sample_elements(t.problem, dq, point.x)
