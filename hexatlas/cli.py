@@ -122,5 +122,19 @@ def _human_summary(s, out) -> str:
     return "\n".join(lines)
 
 
+
+
+def _register_extensions():
+    """Commands defined in their own modules (figures, scenes, animations)."""
+    try:
+        from .cli_figures import register
+    except ImportError:
+        return
+    register(main)
+
+
+_register_extensions()
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()
