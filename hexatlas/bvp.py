@@ -107,6 +107,92 @@ def shoot7(y0, S0, xi, k0, nsteps, a, b, Mn, RA, RB):
 
 
 @njit(cache=True)
+def evaluate_reduced(x, prescribed, left_sign, loops, U0, xi, k0, nsteps, a, b, Mn, RA, RB):
+    """Residual H (3,), Jacobian (3, 4), M, dM (4,), U of the reduced quarter problem."""
+    T = x[3]
+    m = 4 if prescribed else 3
+    y0 = np.zeros(7)
+    S0 = np.zeros((7, m))
+    y0[0], y0[1] = x[0], x[1]
+    S0[0, 0] = 1.0
+    S0[1, 1] = 1.0
+    if prescribed:
+        g = left_sign * T
+        y0[2] = x[2]
+        S0[2, 2] = 1.0
+        gcol = 3
+        gfac = left_sign
+    else:
+        g = x[2]
+        gcol = 2
+        gfac = 1.0
+    cg, sg = math.cos(0.5 * g), math.sin(0.5 * g)
+    y0[3], y0[6] = cg, sg
+    S0[3, gcol] = -0.5 * sg * gfac
+    S0[6, gcol] = 0.5 * cg * gfac
+    y, S, E = shoot7(y0, S0, xi, k0, nsteps, a, b, Mn, RA, RB)
+    c, s = math.cos(0.5 * T), math.sin(0.5 * T)
+    r2 = 1.0 / math.sqrt(2.0)
+    w, qx, qy, qz = c * r2, c * r2, s * r2, -s * r2
+    dw, dx, dy, dz = -0.5 * s * r2, -0.5 * s * r2, 0.5 * c * r2, -0.5 * c * r2
+    V = np.empty((3, 4))
+    V[0, 0], V[0, 1], V[0, 2], V[0, 3] = -qx, w, qz, -qy
+    V[1, 0], V[1, 1], V[1, 2], V[1, 3] = -qy, -qz, w, qx
+    V[2, 0], V[2, 1], V[2, 2], V[2, 3] = -qz, qy, -qx, w
+    Vd = np.empty((3, 4))
+    Vd[0, 0], Vd[0, 1], Vd[0, 2], Vd[0, 3] = -dx, dw, dz, -dy
+    Vd[1, 0], Vd[1, 1], Vd[1, 2], Vd[1, 3] = -dy, -dz, dw, dx
+    Vd[2, 0], Vd[2, 1], Vd[2, 2], Vd[2, 3] = -dz, dy, -dx, dw
+    H = np.zeros(3)
+    J = np.zeros((3, 4))
+    for r in range(3):
+        for l in range(4):
+            H[r] += V[r, l] * y[3 + l]
+            J[r, 3] += Vd[r, l] * y[3 + l]
+            for cc in range(m):
+                J[r, cc] += V[r, l] * S[3 + l, cc]
+    f = -4.0 * math.pi * loops
+    M = f * y[2]
+    dM = np.zeros(4)
+    for cc in range(m):
+        dM[cc] = f * S[2, cc]
+    U = loops * (2.0 * E + U0)
+    return H, J, M, dM, U
+
+
+@njit(cache=True)
+def solve_small(A, b):
+    """Gaussian elimination with partial pivoting for a small dense system."""
+    n = b.shape[0]
+    M = A.copy()
+    x = b.copy()
+    for k in range(n):
+        p = k
+        big = abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > big:
+                big = abs(M[i, k])
+                p = i
+        if big == 0.0:
+            raise ZeroDivisionError("singular matrix")
+        if p != k:
+            for j in range(n):
+                M[k, j], M[p, j] = M[p, j], M[k, j]
+            x[k], x[p] = x[p], x[k]
+        for i in range(k + 1, n):
+            f = M[i, k] / M[k, k]
+            for j in range(k, n):
+                M[i, j] -= f * M[k, j]
+            x[i] -= f * x[k]
+    for k in range(n - 1, -1, -1):
+        acc = x[k]
+        for j in range(k + 1, n):
+            acc -= M[k, j] * x[j]
+        x[k] = acc / M[k, k]
+    return x
+
+
+@njit(cache=True)
 def shoot13(y0, S0, xi, k0, nsteps, a, b, Mn, RA, RB):
     """As shoot7 for the general 13-unknown model (forces and positions included)."""
     m = S0.shape[1]
@@ -294,19 +380,9 @@ class ReducedShooting:
         return np.array([self.model.k0[0], 0.0, 0.0, 0.0])
 
     def evaluate(self, x):
-        y0, S0 = self.initial_state(x)
-        y, S, E = shoot7(y0, S0, *self._args)
-        T = x[3]
-        V = _mismatch_matrix(target_quaternion(T))
-        q = y[3:7]
-        H = V @ q
-        Jx = V @ S[3:7]
-        Jx[:, 3] += _dmismatch_dT(T) @ q
         m = self.model
-        M = -4.0 * math.pi * m.loops * y[2]
-        dM = -4.0 * math.pi * m.loops * S[2]
-        U = m.loops * (2.0 * E + self._U0)
-        return H, Jx, M, dM, U
+        return evaluate_reduced(np.asarray(x, dtype=float), m.left_prescribed, self.left_sign,
+                                float(m.loops), self._U0, *self._args)
 
     def end_state(self, x):
         y0, S0 = self.initial_state(x)

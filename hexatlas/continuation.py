@@ -19,6 +19,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .bvp import solve_small
+
 __all__ = ["ContinuationOptions", "PathPoint", "Event", "RawPath", "continue_path",
            "correct_at", "ConvergenceError"]
 
@@ -129,8 +131,11 @@ def _tangent(J, t_prev):
     A[-1] = t_prev
     rhs = np.zeros(n1)
     rhs[-1] = 1.0
-    t = np.linalg.solve(A, rhs)
-    return t / np.linalg.norm(t)
+    try:
+        t = solve_small(A, rhs)
+    except ZeroDivisionError:
+        raise ConvergenceError("singular tangent system") from None
+    return t / math.sqrt(float(t @ t))
 
 
 def _bordered_sign(J, t):
@@ -155,11 +160,16 @@ def _newton(f, x, constraint, opts, contraction=0.5):
     for it in range(1, opts.newton_max_iter + 1):
         H, J, M, dM, U = f(x)
         c, dc = constraint(x, M, dM)
-        A = np.vstack([J, dc])
-        r = np.concatenate([H, [c]])
+        n = len(H)
+        A = np.empty((n + 1, n + 1))
+        A[:n] = J
+        A[n] = dc
+        r = np.empty(n + 1)
+        r[:n] = -H
+        r[n] = -c
         try:
-            dx = np.linalg.solve(A, -r)
-        except np.linalg.LinAlgError as exc:
+            dx = solve_small(A, r)
+        except ZeroDivisionError as exc:
             raise ConvergenceError(f"singular Newton matrix ({exc})") from None
         x = x + dx
         nd = float(np.max(np.abs(dx)))

@@ -58,6 +58,7 @@ def _rotmat(q, R):
 
 @njit(cache=True)
 def _right_jacobian(v, Jr):
+    """Jr = I - c1 [v]x + c2 [v]x^2, the right Jacobian of the rotation exponential."""
     th2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
     th = math.sqrt(th2)
     if th < 1e-6:
@@ -65,14 +66,17 @@ def _right_jacobian(v, Jr):
     else:
         c1 = (1.0 - math.cos(th)) / th2
         c2 = (th - math.sin(th)) / (th2 * th)
-    # Jr = I - c1 [v]x + c2 [v]x^2
-    W = np.zeros((3, 3))
-    W[0, 1], W[0, 2], W[1, 2] = -v[2], v[1], -v[0]
-    W[1, 0], W[2, 0], W[2, 1] = v[2], -v[1], v[0]
-    W2 = W @ W
-    for i in range(3):
-        for j in range(3):
-            Jr[i, j] = (1.0 if i == j else 0.0) - c1 * W[i, j] + c2 * W2[i, j]
+    x, y, z = v[0], v[1], v[2]
+    # [v]x^2 = v v^T - th2 I
+    Jr[0, 0] = 1.0 + c2 * (x * x - th2)
+    Jr[1, 1] = 1.0 + c2 * (y * y - th2)
+    Jr[2, 2] = 1.0 + c2 * (z * z - th2)
+    Jr[0, 1] = c1 * z + c2 * x * y
+    Jr[1, 0] = -c1 * z + c2 * x * y
+    Jr[0, 2] = -c1 * y + c2 * x * z
+    Jr[2, 0] = c1 * y + c2 * x * z
+    Jr[1, 2] = c1 * x + c2 * y * z
+    Jr[2, 1] = -c1 * x + c2 * y * z
 
 
 @njit(cache=True)
@@ -129,15 +133,19 @@ def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac):
         D = 0.5 * (Vq @ G)        # dC/dPhi, (3, 3)
         R = np.empty((3, 3))
         Jr = np.empty((3, 3))
+        DR = np.empty((3, 3))
         for i in range(ne):
+            w = TWO_PI * lens[i]
             for c in range(3):
-                v[c] = TWO_PI * lens[i] * z[3 * i + c]
+                v[c] = w * z[3 * i + c]
             _rotmat(Q[i + 1], R)
             _right_jacobian(v, Jr)
-            B = D @ (R @ Jr)
             for r in range(3):
                 for c in range(3):
-                    A[r, 3 * i + c] = B[r, c] * TWO_PI * lens[i]
+                    DR[r, c] = D[r, 0] * R[0, c] + D[r, 1] * R[1, c] + D[r, 2] * R[2, c]
+            for r in range(3):
+                for c in range(3):
+                    A[r, 3 * i + c] = w * (DR[r, 0] * Jr[0, c] + DR[r, 1] * Jr[1, c] + DR[r, 2] * Jr[2, c])
         dgd = np.empty(3)
         for r in range(3):
             dgd[r] = D[r, 2]          # d/dg: global rotation about E3
