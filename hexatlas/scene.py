@@ -1,0 +1,412 @@
+"""Scenes: a ring taken through a sequence of loadings, each step starting in the state the
+previous step reached (paper Section 4, Fig. 8).  Numerics only: nothing here plots or prints.
+
+A scene has one ring natural curvature kn (paper convention) and one or more *paths*, each a
+start state and a list of steps (a load, optionally the state the step must start in, the
+state it is expected to reach, and the sense of the left-end turn for corner+edge).
+
+Chaining.  Step i+1 starts in the state step i reached: its `final_state` must be one of the
+four basic states (star-hexagram, daisy-hexagram, 3-loop-line, 3-loop-8) and, when the step
+names the state it starts in (`from`), that state; otherwise `SceneError`.  The next step is
+solved from that state's quarter model (the planar state at T = 0) with the same physical
+ring: the star, the daisy and the "8" take the ring's kn, the 3-loop line takes -kn
+(model.md).  Each state's quarter model gives its corners the natural curvature that makes
+the stored moment uniform, so the planar start of step i+1 is not exactly the state step i
+landed in; the difference (`start_mismatch` = energy_initial(i+1) - energy_final(i)) is
+reported and is the "small corner correction" (about 3 % of U for the Fig. 8 ring).
+
+corner+edge.  The engine turns the left end (a mid-edge) by left_sign * T.  Under corner bend
+alone the free mid-edge turns by g -> +pi in every fold into the 3-loop line and g -> -pi in
+every inversion into the daisy, so left_sign = +1 prescribes the folding kinematics: with it
+the star at kn = 2/3 folds into the 3-loop line (paper Section 4); with -1 it inverts back
+into the daisy like corner or edge bend alone.  +1 is the default.
+
+Work.  W = 2 * integral of M dT along the loading history (M at each of the two loaded
+points; for corner+edge the mid-edges work too: W = 2 * integral of (M + left_sign M_left) dT
+with M_left L/GJ = -4 pi k3(0) the moment at each loaded mid-edge, checked against dU/dT by
+finite differences).  On every equilibrium branch dU/dT = 2 M (resp. 2 (M + left_sign M_left))
+exactly, so W is computed as the sum over
+the history's branches of their energy increase; at a snap the ring jumps at fixed T (no
+work, energy dissipated) and is then turned on the landed branch from the fold's T to the
+landing's T (work 2 M_landing dT, first order); the release at T = pi does no work.
+`work_trapezoid` is the trapezoid rule on the dense (Hermite) history curve, a check.
+`dissipated` = work - (energy_final - energy_initial) >= 0.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .states import LOADS, STATE_NAMES, STATES
+
+__all__ = ["Scene", "ScenePath", "SceneStep", "SceneSpecError", "SceneError", "StepResult",
+           "SceneResult", "load_scene", "run_scene", "engine_kn", "step_result", "landscape",
+           "SCENE_COLUMNS"]
+
+#: the columns of scene.csv, in order (the first nine as the issue lists them)
+SCENE_COLUMNS = ["step", "start_state", "load", "kn", "final_state", "barrier", "energy_initial",
+                 "energy_final", "work", "path", "kn_engine", "left_sign", "work_trapezoid",
+                 "dissipated", "snaps", "start_mismatch", "expected", "status"]
+
+_FULL_TO_SHORT = {v: k for k, v in STATE_NAMES.items()}
+
+
+class SceneSpecError(ValueError):
+    """A scene spec is invalid; the message is one line naming the file and the key."""
+
+
+class SceneError(RuntimeError):
+    """A scene cannot go on: a step does not start in the state the previous one reached."""
+
+
+def engine_kn(state: str, kn_ring: float) -> float:
+    """The kn the engine takes for `state` of a ring with natural curvature kn_ring:
+    star, daisy and "8" take it as it is, the 3-loop line takes -kn_ring (model.md)."""
+    return -kn_ring if state == "line" else kn_ring
+
+
+@dataclass(frozen=True)
+class SceneStep:
+    load: str
+    start: str | None = None       # state the step must start in (short name), checked
+    expect: str | None = None      # state it should reach (short name), recorded
+    left_sign: float = 1.0
+
+
+@dataclass(frozen=True)
+class ScenePath:
+    name: str
+    start: str
+    steps: tuple
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    kn: float
+    paths: tuple
+    tol: float = 1e-8
+    ring: object = None
+    description: str = ""
+    source: str = ""
+
+
+# ----------------------------------------------------------------------------- spec reading
+def _err(file, key, msg):
+    return SceneSpecError(f"{file}: {key}: {msg}")
+
+
+def parse_number(v, file, key):
+    """A number: TOML float/int or a fraction string such as '2/3'."""
+    if isinstance(v, bool):
+        raise _err(file, key, f"expected a number, got {v!r}")
+    if isinstance(v, (int, float)):
+        x = float(v)
+    elif isinstance(v, str):
+        try:
+            x = float(Fraction(v.strip()))
+        except (ValueError, ZeroDivisionError):
+            raise _err(file, key, f"expected a number or a fraction like '2/3', got {v!r}") from None
+    else:
+        raise _err(file, key, f"expected a number, got {type(v).__name__}")
+    if not math.isfinite(x):
+        raise _err(file, key, f"must be finite, got {v!r}")
+    return x
+
+
+def _state(v, file, key):
+    if not isinstance(v, str):
+        raise _err(file, key, f"expected a state name, got {v!r}")
+    s = _FULL_TO_SHORT.get(v, v)
+    if s not in STATES:
+        raise _err(file, key, f"unknown state {v!r}; expected one of {', '.join(STATES)}")
+    return s
+
+
+def _check_keys(d, allowed, file, prefix):
+    for k in d:
+        if k not in allowed:
+            raise _err(file, f"{prefix}{k}", f"unknown key; expected one of {', '.join(sorted(allowed))}")
+
+
+def parse_ring(d, file, key="ring"):
+    from .states import Ring
+    if d is None:
+        return None
+    if not isinstance(d, dict):
+        raise _err(file, key, "expected a table")
+    allowed = {"h_over_t", "poisson", "corner_radius_mm", "edge_length_mm", "thickness_mm"}
+    _check_keys(d, allowed, file, key + ".")
+    vals = {k: parse_number(v, file, f"{key}.{k}") for k, v in d.items()}
+    try:
+        return Ring(**vals)
+    except ValueError as exc:
+        raise _err(file, key, str(exc)) from None
+
+
+def parse_tol(v, file, key="tol"):
+    t = parse_number(v, file, key)
+    if not 1e-14 <= t <= 1e-2:
+        raise _err(file, key, f"must lie in [1e-14, 1e-2], got {v!r}")
+    return t
+
+
+def _steps(raw, file, prefix):
+    if not isinstance(raw, list) or not raw:
+        raise _err(file, prefix.rstrip("."), "expected a non-empty array of tables [[...step]]")
+    out = []
+    for i, s in enumerate(raw):
+        p = f"{prefix}[{i}]"
+        if not isinstance(s, dict):
+            raise _err(file, p, "expected a table")
+        _check_keys(s, {"load", "from", "expect", "left_sign"}, file, p + ".")
+        if "load" not in s:
+            raise _err(file, p + ".load", "missing")
+        if s["load"] not in LOADS:
+            raise _err(file, p + ".load", f"unknown load {s['load']!r}; expected one of {', '.join(LOADS)}")
+        ls = parse_number(s.get("left_sign", 1.0), file, p + ".left_sign")
+        if ls not in (1.0, -1.0):
+            raise _err(file, p + ".left_sign", f"must be +1 or -1, got {s['left_sign']!r}")
+        out.append(SceneStep(load=s["load"],
+                             start=None if "from" not in s else _state(s["from"], file, p + ".from"),
+                             expect=None if "expect" not in s else _state(s["expect"], file, p + ".expect"),
+                             left_sign=ls))
+    return tuple(out)
+
+
+def load_scene(path) -> Scene:
+    """Read and validate a scene spec (TOML).  Raises SceneSpecError (one line: file, key)."""
+    path = Path(path)
+    file = str(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise SceneSpecError(f"{file}: cannot read ({exc.strerror or exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneSpecError(f"{file}: TOML syntax error: {exc}") from None
+    _check_keys(data, {"name", "description", "kn", "tol", "ring", "start", "step", "path"}, file, "")
+    if "kn" not in data:
+        raise _err(file, "kn", "missing")
+    kn = parse_number(data["kn"], file, "kn")
+    tol = parse_tol(data.get("tol", 1e-8), file)
+    ring = parse_ring(data.get("ring"), file)
+    for k in ("name", "description"):
+        if k in data and not isinstance(data[k], str):
+            raise _err(file, k, "expected a string")
+    paths = []
+    if "path" in data:
+        if "start" in data or "step" in data:
+            raise _err(file, "path", "give either [[path]] tables or top-level start/[[step]], not both")
+        if not isinstance(data["path"], list) or not data["path"]:
+            raise _err(file, "path", "expected a non-empty array of tables [[path]]")
+        for i, p in enumerate(data["path"]):
+            pre = f"path[{i}]"
+            if not isinstance(p, dict):
+                raise _err(file, pre, "expected a table")
+            _check_keys(p, {"name", "start", "step"}, file, pre + ".")
+            if "start" not in p:
+                raise _err(file, pre + ".start", "missing")
+            if "step" not in p:
+                raise _err(file, pre + ".step", "missing")
+            name = p.get("name", str(i + 1))
+            if not isinstance(name, str):
+                raise _err(file, pre + ".name", "expected a string")
+            paths.append(ScenePath(name, _state(p["start"], file, pre + ".start"),
+                                   _steps(p["step"], file, pre + ".step")))
+    else:
+        if "start" not in data:
+            raise _err(file, "start", "missing (or give [[path]] tables)")
+        if "step" not in data:
+            raise _err(file, "step", "missing")
+        paths.append(ScenePath("1", _state(data["start"], file, "start"), _steps(data["step"], file, "step")))
+    return Scene(name=data.get("name", path.stem), kn=kn, paths=tuple(paths), tol=tol, ring=ring,
+                 description=data.get("description", ""), source=file)
+
+
+# ----------------------------------------------------------------------------- results
+@dataclass
+class StepResult:
+    path: str
+    step: int                  # 1-based, counted over the whole scene
+    index_in_path: int         # 0-based
+    start_state: str           # full name
+    load: str
+    kn: float                  # the ring's kn (paper convention)
+    kn_engine: float
+    left_sign: float
+    final_state: str
+    barrier: float | None
+    energy_initial: float
+    energy_final: float | None
+    work: float | None
+    work_trapezoid: float | None
+    dissipated: float | None
+    snaps: int
+    start_mismatch: float | None
+    expected: str | None
+    status: str
+    stored: object = None      # pathcache.StoredPath
+    transition: object = None  # Transition, when computed in this process
+
+    def row(self) -> dict:
+        return {c: getattr(self, c) for c in SCENE_COLUMNS}
+
+
+@dataclass
+class SceneResult:
+    scene: Scene
+    steps: list = field(default_factory=list)
+
+    def frame(self) -> pd.DataFrame:
+        return pd.DataFrame([s.row() for s in self.steps], columns=SCENE_COLUMNS)
+
+    def by_path(self) -> dict:
+        out = {}
+        for s in self.steps:
+            out.setdefault(s.path, []).append(s)
+        return out
+
+
+def work_along(sp) -> tuple[float | None, float | None]:
+    """(W by dU/dT = 2M on the branches, W by the trapezoid rule) along a stored history."""
+    h = sp.history
+    if h.empty:
+        return None, None
+    W = 0.0
+    for _, g in h.groupby("branch", sort=True):
+        W += float(g.energy.iloc[-1] - g.energy.iloc[0])
+    gaps = sum(2.0 * s["moment_to"] * (s["theta_to"] - s["theta_from"]) for s in sp.snaps)
+    c = sp.curve("history")
+    Wt = 0.0
+    for _, g in c.groupby("branch", sort=True):
+        m = g.moment.to_numpy() + sp.params["left_sign"] * g.moment_left.to_numpy()
+        Wt += 2.0 * float(np.trapezoid(m, g.theta.to_numpy()))
+    return W + gaps, Wt + gaps
+
+
+def step_result(sp, *, path="1", step=1, index_in_path=0, start=None, kn=None, left_sign=1.0,
+                expected=None, previous_energy=None, transition=None) -> StepResult:
+    s = sp.summary
+    W, Wt = work_along(sp)
+    e0, ef = s["energy_initial"], s["energy_final"]
+    return StepResult(
+        path=path, step=step, index_in_path=index_in_path,
+        start_state=STATE_NAMES[start or sp.state], load=sp.load_kind,
+        kn=sp.kn if kn is None else kn, kn_engine=sp.kn, left_sign=left_sign,
+        final_state=s["final_state"], barrier=s["barrier"], energy_initial=e0, energy_final=ef,
+        work=W, work_trapezoid=Wt,
+        dissipated=None if (W is None or ef is None) else W - (ef - e0),
+        snaps=int(s["snaps"]),
+        start_mismatch=None if previous_energy is None else e0 - previous_energy,
+        expected=None if expected is None else STATE_NAMES[expected],
+        status=s["status"], stored=sp, transition=transition)
+
+
+def _default_runner(state, load, kn, tol, left_sign, ring):
+    from .pathcache import StoredPath
+    from .transition import transition
+    t = transition(state, load, kn, ring=ring, tol=tol, left_sign=left_sign)
+    return StoredPath.from_transition(t), t
+
+
+def run_scene(scene: Scene, runner=None) -> SceneResult:
+    """Run every path of the scene, step after step.
+
+    runner(state, load, kn_engine, tol, left_sign, ring) -> (StoredPath, Transition or None);
+    default: compute with `hexatlas.transition`.  Raises SceneError when a step cannot start
+    in the state the previous step reached.
+    """
+    runner = runner or _default_runner
+    res = SceneResult(scene)
+    n = 0
+    for p in scene.paths:
+        state = p.start
+        prev_energy = None
+        for i, st in enumerate(p.steps):
+            n += 1
+            if i > 0:
+                reached = res.steps[-1].final_state
+                short = _FULL_TO_SHORT.get(reached)
+                if short is None:
+                    raise SceneError(
+                        f"scene {scene.name!r}, path {p.name}, step {n} ({st.load} bend): the previous "
+                        f"step ended in {reached!r}, which is not a state a step can start from "
+                        f"({', '.join(STATE_NAMES.values())})")
+                if st.start is not None and st.start != short:
+                    raise SceneError(
+                        f"scene {scene.name!r}, path {p.name}, step {n} ({st.load} bend) starts in "
+                        f"{STATE_NAMES[st.start]!r} but the previous step reached {reached!r}")
+                state = short
+            elif st.start is not None and st.start != state:
+                raise SceneError(
+                    f"scene {scene.name!r}, path {p.name}, step {n} starts in {STATE_NAMES[st.start]!r} "
+                    f"but the path starts in {STATE_NAMES[state]!r}")
+            sp, t = runner(state, st.load, engine_kn(state, scene.kn), scene.tol, st.left_sign, scene.ring)
+            r = step_result(sp, path=p.name, step=n, index_in_path=i, start=state, kn=scene.kn,
+                            left_sign=st.left_sign, expected=st.expect, previous_energy=prev_energy,
+                            transition=t)
+            res.steps.append(r)
+            prev_energy = r.energy_final
+            if r.status != "ok":
+                break
+    return res
+
+
+# ----------------------------------------------------------------------------- landscape data
+def landscape(result: SceneResult):
+    """Energy landscape data: (curves DataFrame, minima list).
+
+    Path coordinate: step j of a path covers [j, j+1] in T/pi; with two paths the first runs
+    to the left (coordinate -(j + T/pi)) and the second to the right, so the shared start
+    state sits in the middle.  curves: path, step, coord, energy, kind ('branch', 'snap',
+    'release', 'joint').  minima: dicts label (A, B, ...), state, coord, energy, path.
+    """
+    paths = result.by_path()
+    names = list(paths)
+    mirrored = len(names) == 2
+    rows, minima, letters = [], [], {}
+
+    def letter(state):
+        if state not in letters:
+            letters[state] = "ABCDEFGH"[len(letters)]
+        return letters[state]
+
+    for pi_, name in enumerate(names):
+        sgn = -1.0 if (mirrored and pi_ == 0) else 1.0
+        steps = paths[name]
+        first = steps[0]
+        if not minima or all(m["coord"] != 0.0 for m in minima):
+            minima.append({"label": letter(first.start_state), "state": first.start_state,
+                           "coord": 0.0, "energy": first.energy_initial, "path": name})
+        prev_end = None
+        for j, s in enumerate(steps):
+            sp = s.stored
+            c = sp.curve("history")
+            base = float(j)
+            if prev_end is not None:
+                rows += [(name, s.step, sgn * base, prev_end, "joint", 0),
+                         (name, s.step, sgn * base, s.energy_initial, "joint", 0)]
+            for b, g in c.groupby("branch", sort=True):
+                for T, U in zip(g.theta, g.energy):
+                    rows.append((name, s.step, sgn * (base + T / math.pi), U, "branch", b))
+            for k, sn in enumerate(sp.snaps):
+                x = sgn * (base + sn["theta_from"] / math.pi)
+                rows += [(name, s.step, x, sn["energy_from"], "snap", k),
+                         (name, s.step, x, sn["energy_to"], "snap", k)]
+            hlast = sp.history[sp.history.branch == sp.history.branch.max()]
+            if sp.final is not None and sp.final.get("released"):
+                x = sgn * (base + 1.0)
+                rows += [(name, s.step, x, float(hlast.energy.iloc[-1]), "release", 0),
+                         (name, s.step, x, sp.final["energy"], "release", 0)]
+            prev_end = s.energy_final
+            if s.energy_final is not None and s.final_state in _FULL_TO_SHORT:
+                minima.append({"label": letter(s.final_state), "state": s.final_state,
+                               "coord": sgn * (base + 1.0), "energy": s.energy_final, "path": name})
+    curves = pd.DataFrame(rows, columns=["path", "step", "coord", "energy", "kind", "part"])
+    return curves, minima
