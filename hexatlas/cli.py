@@ -124,6 +124,162 @@ def _human_summary(s, out) -> str:
 
 
 
+class _Progress:
+    """A tqdm bar that moves per point: done/total, ETA and counts per outcome."""
+
+    def __init__(self, quiet: bool, desc: str):
+        self.quiet, self.desc, self.bar, self.counts = quiet, desc, None, {}
+
+    def __call__(self, row, done, total):
+        if self.quiet:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, initial=done, desc=self.desc, unit="pt",
+                            file=sys.stderr, dynamic_ncols=True)
+            return
+        if row is not None:
+            from .tables import outcome_label
+            lab = outcome_label(row["final_state"], row["edge_contact"]).replace("without edge contact", "no contact").replace("with edge contact", "contact")
+            self.counts[lab] = self.counts.get(lab, 0) + 1
+            self.bar.set_postfix_str(", ".join(f"{k} {v}" for k, v in sorted(self.counts.items())), refresh=False)
+            self.bar.update(1)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _load_spec(path):
+    from .spec import SpecError, load_spec
+    try:
+        return load_spec(path)
+    except SpecError as exc:
+        raise click.UsageError(str(exc)) from None
+
+
+def _jobs(ctx, param, value):
+    if value is not None and value < 1:
+        raise click.BadParameter(f"{value!r}: at least one job")
+    return value
+
+
+def _scheduler(ctx, param, value):
+    if value is not None and not value.startswith(("tcp://", "tls://", "inproc://", "ws://")):
+        raise click.BadParameter(f"{value!r} is not a scheduler address like tcp://host:port")
+    return value
+
+
+def _do_sweep(spec, out, jobs, scheduler, force, quiet):
+    from .sweep import run_sweep
+    bar = _Progress(quiet, spec.name)
+    try:
+        df = run_sweep(spec, out, jobs=jobs, scheduler=scheduler, force=force, progress=bar)
+    except KeyboardInterrupt:
+        bar.close()
+        click.echo(f"interrupted: finished points are kept in {out}; run the same command again to finish", err=True)
+        sys.exit(130)
+    except OSError as exc:
+        bar.close()
+        raise click.ClickException(f"cannot run the sweep: {exc}") from None
+    bar.close()
+    return df
+
+
+def _tables_and_map(spec, df, out, quiet):
+    from .plots import plot_phase_map
+    from .tables import ranges, ranges_markdown
+    rg = ranges(df)
+    rg.to_csv(out / "ranges.csv", index=False, float_format="%.4f")
+    steps = sorted({r.kn_step for r in spec.states})
+    note = f"Sweep spec: {spec.source or spec.name}, kn step {', '.join(f'{s:g}' for s in steps)}."
+    (out / "ranges.md").write_text(ranges_markdown(rg, f"Transition ranges: {spec.name}", note) + "\n")
+    plot_phase_map(df, [out / "phase_map.png", out / "phase_map.svg"], out / "points", spec.ring,
+                   title=f"Transition states under corner and edge bend ({spec.name})")
+    return rg
+
+
+def _sweep_report(df, out, seconds):
+    n = len(df)
+    counts = df.final_state.value_counts().to_dict()
+    unres = int((df.status != "ok").sum())
+    lines = [f"{n} points in {seconds:.1f} s -> {out}/transitions.csv"]
+    lines.append("  " + ", ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
+    if unres:
+        lines.append(f"  {unres} unresolved (see the message column)")
+    return "\n".join(lines)
+
+
+@main.command()
+@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--jobs", "-j", type=int, default=None, callback=_jobs, help="worker processes [default: all cores]")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="sweep directory [default: outputs/<spec name>/]")
+@click.option("--scheduler", default=None, callback=_scheduler,
+              help="dask.distributed scheduler address (tcp://host:port) to run the points on")
+@click.option("--force", is_flag=True, help="recompute finished points")
+@click.option("--tables/--no-tables", default=True, show_default=True, help="also write ranges and the phase map")
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar, no report")
+def sweep(spec, jobs, out, scheduler, force, tables, quiet):
+    """Sweep kn for every state and load of SPEC (TOML); resumable."""
+    import time
+    sp = _load_spec(spec)
+    out = out or Path("outputs") / sp.name
+    t0 = time.perf_counter()
+    df = _do_sweep(sp, out, jobs, scheduler, force, quiet)
+    if tables:
+        _tables_and_map(sp, df, out, quiet)
+    if not quiet:
+        click.echo(_sweep_report(df, out, time.perf_counter() - t0))
+
+
+@main.command()
+@click.option("--spec", "spec", type=click.Path(dir_okay=False, path_type=Path),
+              default=Path("atlas_specs/paper.toml"), show_default=True, help="sweep spec")
+@click.option("--jobs", "-j", type=int, default=None, callback=_jobs, help="worker processes [default: all cores]")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="atlas directory [default: outputs/<spec name>/]")
+@click.option("--scheduler", default=None, callback=_scheduler, help="dask.distributed scheduler address")
+@click.option("--force", is_flag=True, help="recompute finished points")
+@click.option("-q", "--quiet", is_flag=True, help="no progress bar, no report")
+def atlas(spec, jobs, out, scheduler, force, quiet):
+    """The paper atlas: sweep, range tables and phase maps (Figs. 6-7)."""
+    import time
+    sp = _load_spec(spec)
+    out = out or Path("outputs") / sp.name
+    t0 = time.perf_counter()
+    df = _do_sweep(sp, out, jobs, scheduler, force, quiet)
+    rg = _tables_and_map(sp, df, out, quiet)
+    if not quiet:
+        click.echo(_sweep_report(df, out, time.perf_counter() - t0))
+        click.echo(f"  {len(rg)} ranges -> {out}/ranges.csv, ranges.md, phase_map.png/.svg")
+
+
+@main.command()
+@click.argument("directory", type=click.Path(file_okay=False, exists=True, path_type=Path))
+@click.option("--resolution", type=float, default=1e-4, show_default=True, callback=_positive,
+              help="width of the final kn bracket")
+@click.option("-q", "--quiet", is_flag=True)
+def refine(directory, resolution, quiet):
+    """Bisect in kn between neighbouring points of a sweep with different outcomes."""
+    import json
+    import pandas as pd
+    from .refine import refine_boundaries
+    from .states import Ring
+    try:
+        rec = json.loads((directory / "spec.json").read_text())
+        df = pd.read_csv(directory / "transitions.csv")
+    except FileNotFoundError as exc:
+        raise click.UsageError(f"{directory} is not a sweep directory ({exc.filename} missing)") from None
+    ring = Ring(**rec["ring"])
+    bd = refine_boundaries(df, ring, rec["tolerance"], resolution)
+    bd.to_csv(directory / "boundaries.csv", index=False, float_format="%.6f")
+    if not quiet:
+        for _, r in bd.iterrows():
+            click.echo(f"{r.state:6s} {r.load:6s} kn = {r.kn_boundary:+.5f}: {r.outcome_below} | {r.outcome_above}")
+        click.echo(f"{len(bd)} boundaries -> {directory}/boundaries.csv")
+
+
 def _register_extensions():
     """Commands defined in their own modules (figures, scenes, animations)."""
     try:

@@ -107,3 +107,105 @@ def _m_at(t, L):
             if abs(P.T - L.theta_from) < 1e-12:
                 return P.M
     return L.point.M
+
+
+# ----------------------------------------------------------------------------- phase maps
+_STATE_TITLES = {"star": "star hexagram", "daisy": "daisy hexagram", "line": "3-loop line",
+                 "eight": '3-loop "8"'}
+
+
+def outcome_color(final_state, edge_contact=None):
+    if final_state == "3-loop-8" and edge_contact:
+        return "#c5b0d5"
+    return STATE_COLORS.get(final_state, STATE_COLORS["other"])
+
+
+def _initial_ring(state, load, kn, ring):
+    from .bvp import ReducedShooting
+    from .shapes import quarter_shape, ring_centreline
+    from .states import quarter_model
+    m = quarter_model(state, load, kn, ring)
+    p = ReducedShooting(m, 16)
+    qs = quarter_shape(p, p.planar_start(), 32)
+    P, _ = ring_centreline(qs, 1)
+    B = qs.p[-1]
+    return P, np.array([B, B * np.array([1, 1, -1])])
+
+
+def _inset(ax, xc, yc, w, h, P, loaded=None, color="k"):
+    """Draw a centreline (top view) into a small box centred at data coords (xc, yc)."""
+    ins = ax.inset_axes([xc - w / 2, yc - h / 2, w, h], transform=ax.transData)
+    draw_ring(ins, P, "top", color=color, loaded=loaded, lw=0.8)
+    return ins
+
+
+def plot_phase_map(df, paths: list, points_dir=None, ring=None, title=None):
+    """Phase map of a sweep table: one panel per state, a row per load, a coloured band
+    per outcome along kn, snap regions hatched, the initial state with its loading points
+    at the left of each row and a small drawing of each band's final shape.
+
+    df : the sweep's transitions table; paths : files to write (.png, .svg)
+    points_dir : DIR/points of the sweep (final shapes are read from there)
+    """
+    import pandas as pd
+    from .states import Ring
+    from .tables import _norm_contact, outcome_label, ranges
+    ring = ring or Ring()
+    states = list(dict.fromkeys(df.state))
+    rg = ranges(df)
+    fig, axes = plt.subplots(len(states), 1, figsize=(11, 2.55 * len(states)), squeeze=False)
+    handles = {}
+    for ax, state in zip(axes[:, 0], states):
+        sub = df[df.state == state]
+        loads = list(dict.fromkeys(sub.load))
+        kns = np.sort(sub.kn.unique())
+        step = float(np.min(np.diff(kns))) if len(kns) > 1 else 0.01
+        lo, hi = kns.min() - step / 2, kns.max() + step / 2
+        span = hi - lo
+        left = lo - 0.16 * span
+        ax.set_xlim(left, hi + 0.01 * span)
+        ax.set_ylim(-0.6, len(loads) - 0.05)
+        for row, load in enumerate(loads):
+            y = len(loads) - 1 - row
+            pts = sub[sub.load == load].sort_values("kn")
+            for _, r in pts.iterrows():
+                c = outcome_color(r.final_state, _norm_contact(r.edge_contact))
+                hatch = "////" if (r.snaps or 0) > 0 else None
+                ax.add_patch(matplotlib.patches.Rectangle((r.kn - step / 2, y - 0.22), step, 0.44,
+                                                          facecolor=c, edgecolor="white" if hatch else c,
+                                                          hatch=hatch, lw=0.0))
+                lab = outcome_label(r.final_state, _norm_contact(r.edge_contact))
+                handles.setdefault(lab, matplotlib.patches.Patch(color=c, label=lab))
+            try:
+                P0, L0 = _initial_ring(state, load, float(pts.kn.iloc[len(pts) // 2]), ring)
+                _inset(ax, left + 0.075 * span, y, 0.12 * span, 0.9, P0, L0)
+            except Exception:  # pragma: no cover - a drawing is decoration
+                pass
+            ax.text(left + 0.145 * span, y, f"{load}\nbend", ha="right", va="center", fontsize=8)
+            for _, b in rg[(rg.state == state) & (rg.load == load)].iterrows():
+                mid = pts[(pts.kn >= b.kn_min - 1e-9) & (pts.kn <= b.kn_max + 1e-9)]
+                r = mid.iloc[len(mid) // 2]
+                width = (b.kn_max - b.kn_min + step)
+                if points_dir is not None and width > 0.05 * span:
+                    from .spec import Task
+                    f = Path(points_dir) / Task(state, load, float(r.kn), ring, 0).name / "shape_final.csv"
+                    if f.exists():
+                        S = pd.read_csv(f)
+                        S = S[S["loop"] == 0][["x", "y", "z"]].to_numpy()
+                        _inset(ax, 0.5 * (b.kn_min + b.kn_max), y + 0.53, min(width * 0.9, 0.1 * span), 0.42,
+                               S, color=outcome_color(b.final_state, b.edge_contact))
+        ax.set_yticks([])
+        for s_ in ("left", "right", "top"):
+            ax.spines[s_].set_visible(False)
+        ax.set_xlabel(r"natural curvature $L\kappa_n/2\pi$", fontsize=9)
+        ax.set_title(f"from the {_STATE_TITLES.get(state, state)}", loc="left", fontsize=10)
+        ax.tick_params(labelsize=8)
+    handles["snap"] = matplotlib.patches.Patch(facecolor="white", edgecolor="0.3", hatch="////",
+                                               label="reached through a snap")
+    fig.legend(handles=list(handles.values()), loc="lower center", ncol=4, fontsize=8, frameon=False)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.97 if title else 1))
+    for p in paths:
+        fig.savefig(p, dpi=130)
+    plt.close(fig)

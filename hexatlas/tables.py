@@ -1,0 +1,68 @@
+"""Transition-range tables: maximal runs of equal outcome along kn (Figs. 6-7 as tables)."""
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+
+__all__ = ["ranges", "ranges_markdown", "outcome_label"]
+
+RANGE_COLUMNS = ["state", "load", "kn_min", "kn_max", "final_state", "edge_contact", "n_points"]
+STATE_TITLES = {"star": "Star hexagram", "daisy": "Daisy hexagram", "line": "3-loop line",
+                "eight": '3-loop "8"'}
+
+
+def outcome_label(final_state: str, edge_contact) -> str:
+    if final_state == "3-loop-8" and edge_contact is not None and not _isnan(edge_contact):
+        return "3-loop-8 " + ("with edge contact" if bool(edge_contact) else "without edge contact")
+    return final_state
+
+
+def _isnan(v):
+    return isinstance(v, float) and math.isnan(v)
+
+
+def _norm_contact(v):
+    if v is None or _isnan(v) or v == "":
+        return None
+    if isinstance(v, str):
+        return v.lower() == "true"
+    return bool(v)
+
+
+def ranges(df: pd.DataFrame) -> pd.DataFrame:
+    """Maximal runs of equal (final_state, edge_contact) along kn, per state and load,
+    in the order the states and loads appear in `df`."""
+    rows = []
+    for (state, load), g in df.groupby(["state", "load"], sort=False):
+        g = g.sort_values("kn")
+        cur = None
+        for _, r in g.iterrows():
+            out = (r.final_state, _norm_contact(r.edge_contact))
+            if cur is not None and out == cur["key"]:
+                cur["kn_max"] = r.kn
+                cur["n_points"] += 1
+            else:
+                if cur is not None:
+                    rows.append(cur)
+                cur = {"key": out, "state": state, "load": load, "kn_min": r.kn, "kn_max": r.kn,
+                       "final_state": out[0], "edge_contact": out[1], "n_points": 1}
+        if cur is not None:
+            rows.append(cur)
+    return pd.DataFrame([{k: r[k] for k in RANGE_COLUMNS} for r in rows], columns=RANGE_COLUMNS)
+
+
+def ranges_markdown(rg: pd.DataFrame, title: str = "Transition ranges", note: str = "") -> str:
+    """One Markdown table per state: load, kn range, final state, points."""
+    lines = [f"# {title}", "",
+             "Natural curvature L kappa_n / 2 pi (paper convention). Each range is a maximal run",
+             "of sweep points with the same final state under a prescribed, increasing bending",
+             "angle (snaps included)." + (f" {note}" if note else ""), ""]
+    for state, g in rg.groupby("state", sort=False):
+        lines += [f"## {STATE_TITLES.get(state, state)}", "",
+                  "| load | kn range | final state | points |", "|---|---|---|---|"]
+        for _, r in g.iterrows():
+            rng = f"{r.kn_min:.2f}" if r.kn_min == r.kn_max else f"{r.kn_min:.2f} – {r.kn_max:.2f}"
+            lines.append(f"| {r.load} bend | {rng} | {outcome_label(r.final_state, r.edge_contact)} | {r.n_points} |")
+        lines.append("")
+    return "\n".join(lines)
