@@ -1,0 +1,177 @@
+"""Whole paths against the independent reference and the paper's single cases."""
+import math
+
+import numpy as np
+import pytest
+
+from conftest import REFERENCE_FIGURES, REFERENCE_ROUNDING, assert_close, moment_events
+from hexatlas.continuation import correct_at
+
+PI = math.pi
+
+
+def solve_at_thetas(t, thetas, opts):
+    """Fine local solves at the given T: guesses interpolated along the connected path
+    (monotone in T for these cases), then Newton at fixed T."""
+    X = t.connected.x
+    T = X[:, -1]
+    assert np.all(np.diff(T) > 0), "the connected path is expected to be monotone in T"
+    out = []
+    for th in thetas:
+        g = np.array([np.interp(th, T, X[:, i]) for i in range(X.shape[1])])
+        g[-1] = th
+        P, _ = correct_at(t.problem, g, opts)
+        assert P.T == th
+        out.append(P)
+    return out
+
+
+@pytest.fixture(scope="module")
+def engine_at_reference(star_corner, reference, opts):
+    return solve_at_thetas(star_corner, reference.theta.to_numpy(), opts)
+
+
+def test_reference_path_moment(engine_at_reference, reference):
+    """M(T) of the star, corner bend, kn = 1/3 against the independent solver at all of its
+    points: within 1e-6 of the path's moment scale (max |M| = 3.4966).  Measured: the largest
+    deviation is 1.15e-6 (3.3e-7 of the scale), smooth in T: the reference's own RK4 error;
+    the engine's n = 5 moment is within 4e-8 of its n = 16 one."""
+    M = np.array([P.M for P in engine_at_reference])
+    Mref = reference.moment.to_numpy()
+    scale = np.abs(Mref).max()
+    assert_close(M, Mref, atol=1e-6 * scale, what="M vs reference")
+    # and relative 1e-6 where the moment is of the order of its scale
+    big = np.abs(Mref) > 0.5 * scale
+    assert_close(M[big], Mref[big], rtol=1e-6, what="M vs reference (|M| > scale/2)")
+
+
+def test_reference_path_energy(engine_at_reference, reference):
+    """U(T) against the reference: 1e-6 relative (floor 1e-6 absolute where U ~ 0).
+    Measured: max |dU| = 1.0e-7 (1e-8 relative)."""
+    U = np.array([P.U for P in engine_at_reference])
+    Uref = reference.energy.to_numpy()
+    assert_close(U, Uref, rtol=1e-6, atol=1e-6, what="U vs reference")
+
+
+def test_reference_derived_figures(star_corner):
+    """M max, its T, T of M = 0, barrier and U(pi) against the README's figures.  Those are
+    printed to 5 decimals, so they are compared to half a unit of the last digit plus 1e-6
+    relative (the engine's figures are good to ~1e-9, see test_convergence.py)."""
+    s = star_corner.summary()
+    got = {"moment_max": s["moment_max"], "theta_moment_max": s["theta_moment_max"],
+           "theta_moment_zero": s["theta_moment_zero"], "barrier": s["barrier"],
+           "energy_pi": star_corner.connected.points[-1].U}
+    assert star_corner.connected.points[-1].T == PI
+    for k, ref in REFERENCE_FIGURES.items():
+        unit = PI if k.startswith("theta") else 1.0
+        assert abs(got[k] - ref) / unit <= REFERENCE_ROUNDING + 1e-6 * abs(ref / unit), (k, got[k], ref)
+    assert s["energy_final"] == pytest.approx(REFERENCE_FIGURES["energy_pi"], abs=REFERENCE_ROUNDING)
+
+
+def test_event_points_are_what_they_claim(star_corner, opts):
+    """The moment maximum has dM/dT = 0 (checked by local solves at T +- 1e-4); the M = 0
+    event has M = 0; the barrier is U there minus U(0)."""
+    mx, zero = moment_events(star_corner.connected)
+    p = star_corner.problem
+    Ms = []
+    for dT in (-1e-4, 0.0, 1e-4):
+        g = mx.x + dT * mx.tangent / mx.tangent[-1]
+        g[-1] = mx.T + dT
+        Ms.append(correct_at(p, g, opts)[0].M)
+    assert Ms[1] >= max(Ms[0], Ms[2])
+    assert abs(Ms[2] - Ms[0]) / 2e-4 < 1e-6          # dM/dT at the maximum
+    assert abs(zero.M) < 1e-10
+    assert star_corner.barrier == pytest.approx(zero.U - star_corner.connected.points[0].U, abs=1e-14)
+
+
+def test_star_corner_kn_045_inverts_to_daisy(get_transition):
+    t = get_transition("star", "corner", 0.45)
+    s = t.summary()
+    assert s["status"] == "ok" and s["reached_pi"]
+    assert s["final_state"] == "daisy-hexagram"
+    assert 0.45 * PI < s["theta_moment_zero"] < 0.56 * PI, s["theta_moment_zero"] / PI
+    assert 3.0 < s["barrier"] < 6.0, s["barrier"]         # paper: ~4 (measured 4.91)
+    assert s["folds"] == []
+
+
+def test_star_edge_kn_020_folds_to_line(get_transition):
+    t = get_transition("star", "edge", 0.20)
+    s = t.summary()
+    assert s["final_state"] == "3-loop-line"
+    assert 0.40 * PI < s["theta_moment_zero"] < 0.50 * PI, s["theta_moment_zero"] / PI
+    assert 3.5 < s["barrier"] < 5.0, s["barrier"]
+    assert s["folds"] == []
+
+
+def test_star_edge_kn_025_has_a_fold_and_ends_as_line(get_transition):
+    """T increases, decreases and increases again; the ring snaps near 0.6 pi and ends as
+    the 3-loop line."""
+    t = get_transition("star", "edge", 0.25)
+    s = t.summary()
+    assert len(s["folds"]) >= 1
+    assert s["final_state"] == "3-loop-line"
+    assert s["snaps"] >= 1
+    assert 0.55 * PI < s["snap_thetas"][0] < 0.68 * PI, s["snap_thetas"][0] / PI
+    T = np.array([P.T for P in t.connected.points])
+    dT = np.sign(np.diff(T))
+    assert dT[0] > 0 and (dT < 0).any() and dT[-1] > 0
+
+
+def test_star_edge_kn_one_third_inverts_to_daisy(get_transition):
+    s = get_transition("star", "edge", 1 / 3).summary()
+    assert s["final_state"] == "daisy-hexagram"
+    assert 9.0 < s["barrier"] < 13.0, s["barrier"]          # paper: ~11 (measured 10.30)
+
+
+def test_star_corner_kn_one_third_folds_into_line(star_corner):
+    s = star_corner.summary()
+    assert s["final_state"] == "3-loop-line"
+    assert s["folds"] == []
+    T = np.array([P.T for P in star_corner.connected.points])
+    assert np.all(np.diff(T) > 0)                           # T increases monotonically
+
+
+@pytest.mark.parametrize("case", [("star", "corner", 1 / 3), ("star", "corner", 0.45),
+                                  ("star", "edge", 0.20), ("star", "edge", 0.25),
+                                  ("star", "edge", 1 / 3)])
+def test_moment_vanishes_at_pi(get_transition, case):
+    """Paths that reach T = pi arrive there unloaded: M(pi) = 0 to solver tolerance."""
+    t = get_transition(*case)
+    assert t.reached_pi
+    end = t.connected.points[-1]
+    assert end.T == PI
+    assert abs(end.M) < 1e-9, end.M
+    assert not t.released                 # no release was needed
+    assert abs(t.final.M) < 1e-9
+
+
+@pytest.mark.parametrize("case", [("star", "corner", 1 / 3), ("star", "edge", 0.25)])
+def test_energy_derivative_is_twice_the_moment(get_transition, opts, case):
+    """dU/dT = 2 M (two loaded points, each turned by T): central differences of local
+    solves at T +- h and T +- h/2 along the connected path (Richardson, fourth order),
+    1e-6 relative to the moment scale.  Points where the path is nearly vertical in T
+    (|dT/ds| < 0.1, next to a fold) are skipped: T is a poor parameter there.
+    Measured: ~7e-8 (the n = 5 discretization)."""
+    t = get_transition(*case)
+    p = t.problem
+    scale = max(abs(P.M) for P in t.connected.points)
+    worst, checked = 0.0, 0
+
+    def U_at(P, dT):
+        g = P.x + dT * P.tangent / P.tangent[-1]
+        g[-1] = P.T + dT
+        Q = correct_at(p, g, opts)[0]
+        assert np.abs(Q.x - P.x).max() < 50 * abs(dT)        # stayed on this branch
+        return Q.U
+
+    for P in t.connected.points[1:-1]:
+        if abs(P.tangent[-1]) < 0.1:
+            continue
+        h = 1e-4 * min(1.0, abs(P.tangent[-1]) / 0.5) ** 2
+        D1 = (U_at(P, h) - U_at(P, -h)) / (2 * h)
+        D2 = (U_at(P, h / 2) - U_at(P, -h / 2)) / h
+        dUdT = (4 * D2 - D1) / 3
+        worst = max(worst, abs(dUdT - 2.0 * P.M) / (2.0 * scale))
+        checked += 1
+    assert checked >= 10
+    assert worst < 1e-6, worst
