@@ -151,7 +151,7 @@ def test_energy_derivative_is_twice_the_moment(get_transition, opts, case):
     solves at T +- h and T +- h/2 along the connected path (Richardson, fourth order),
     1e-6 relative to the moment scale.  Points where the path is nearly vertical in T
     (|dT/ds| < 0.1, next to a fold) are skipped: T is a poor parameter there.
-    Measured: ~7e-8 (the n = 5 discretization)."""
+    Measured: 1.0e-8 (corner 1/3) and 5.6e-8 (edge 0.25), the n = 5 discretization."""
     t = get_transition(*case)
     p = t.problem
     scale = max(abs(P.M) for P in t.connected.points)
