@@ -18,5 +18,8 @@ test: $(STAMP)
 atlas: $(STAMP)
 	hexatlas atlas --jobs $(JOBS)
 
+figures: $(STAMP)
+	hexatlas figures atlas_specs/figures.toml --out outputs/figures
+
 clean:
 	rm -rf $(STAMP) build *.egg-info .pytest_cache

@@ -1,0 +1,165 @@
+"""Animation of one transition: the ring along its loading history (isometric view, one
+camera for every frame, loading points marked) beside the M-T curve with a moving marker.
+
+Frames are spaced evenly along the history curve in the (T/pi, M) plane; the ring at each
+frame is the equilibrium at that T on the history branch (solved at fixed T from the saved
+unknowns).  At a snap the ring jumps at the fold's T to the landing; a ring released at T = pi
+shows its unloaded final shape in the last frames.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import shutil
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib import animation as manim  # noqa: E402
+
+from .figures import (LABEL_M, LABEL_T, LOAD_COLOR, SHORT, extent, kn_label, project,  # noqa: E402
+                      state_color, style)
+
+log = logging.getLogger("hexatlas.animation")
+__all__ = ["animate_run", "animate_path", "frame_plan"]
+
+
+def read_run(run_dir: Path) -> dict:
+    f = Path(run_dir) / "summary.json"
+    try:
+        s = json.loads(f.read_text())
+    except OSError as exc:
+        raise FileNotFoundError(f"{f}: cannot read ({exc.strerror or exc}); is {run_dir} a run directory "
+                                "written by `hexatlas run`?") from None
+    except ValueError as exc:
+        raise ValueError(f"{f}: not valid JSON ({exc})") from None
+    for k in ("state", "load", "kn", "ring", "tol"):
+        if k not in s:
+            raise ValueError(f"{f}: {k}: missing")
+    return s
+
+
+def frame_plan(sp, n_frames: int = 80, hold: int = 6):
+    """[(kind, T, branch)] along the history: 'path' frames evenly spaced in (T/pi, M),
+    then `hold` frames of the final configuration."""
+    h = sp.curve("history", n=8)
+    pts = h[["theta", "moment"]].to_numpy()
+    scale = max(1.0, float(np.ptp(pts[:, 1])))
+    seg = np.hypot(np.diff(pts[:, 0]) / math.pi, np.diff(pts[:, 1]) / scale)
+    seg[np.diff(h.branch.to_numpy()) != 0] = 0.0          # the snap itself takes no frames
+    c = np.concatenate([[0.0], np.cumsum(seg)])
+    n_path = max(2, n_frames - hold)
+    plan = []
+    for u in np.linspace(0.0, c[-1], n_path):
+        i = int(np.clip(np.searchsorted(c, u, side="right") - 1, 0, len(c) - 1))
+        plan.append(("path", float(h.theta.iloc[i]), int(h.branch.iloc[i]), float(h.moment.iloc[i])))
+    fin = "final" if sp.final is not None else "path"
+    last = plan[-1]
+    plan += [(fin, last[1], last[2], 0.0 if fin == "final" else last[3])] * hold
+    return plan
+
+
+def _ring_frames(sp, plan):
+    out, cache = [], {}
+    for kind, T, b, M in plan:
+        key = "final" if kind == "final" else round(T, 9)
+        if key not in cache:
+            try:
+                cache[key] = sp.ring_at("final" if kind == "final" else T, n_out=40)
+            except Exception as exc:  # noqa: BLE001 - keep the previous frame's ring
+                log.debug("frame at T = %s: %s", T, exc)
+                cache[key] = out[-1] if out else sp.ring_at("initial", n_out=40)
+        out.append(cache[key])
+    return out
+
+
+def animate_path(sp, out_base: Path, n_frames: int = 80, fps: int = 15, mp4: bool = True) -> list:
+    """Write out_base.gif (and out_base.mp4 when ffmpeg is on PATH); returns the files."""
+    plan = frame_plan(sp, n_frames)
+    rings = _ring_frames(sp, plan)
+    lim = 1.08 * max(extent(P, "iso") for P, _ in rings)
+    fs = sp.final_state
+    col = state_color(fs)
+    with style():
+        fig = plt.figure(figsize=(8.0, 3.8))
+        axR = fig.add_axes([0.0, 0.02, 0.46, 0.84])
+        axM = fig.add_axes([0.57, 0.15, 0.40, 0.70])
+        conn = sp.curve("connected")
+        hist = sp.curve("history")
+        ok = (conn.theta >= -1e-9) & (conn.theta <= math.pi + 1e-9)
+        axM.plot(conn.theta.where(ok) / math.pi, conn.moment.where(ok), color="0.75", lw=0.8, ls=(0, (1, 1.2)),
+                 label="connected path")
+        for b, g in hist.groupby("branch"):
+            axM.plot(g.theta / math.pi, g.moment, color=col, lw=1.6, label="loading history" if b == 0 else None)
+        for s in sp.snaps:
+            axM.plot([s["theta_from"] / math.pi, s["theta_to"] / math.pi], [s["moment_from"], s["moment_to"]],
+                     color=col, lw=1.1, ls=(0, (3, 2)))
+        axM.axhline(0, color="0.85", lw=0.6, zorder=0)
+        axM.set_xlim(0, 1)
+        axM.set_xlabel(LABEL_T)
+        axM.set_ylabel(LABEL_M)
+        axM.legend(loc="best", frameon=False)
+        marker, = axM.plot([], [], "o", color="k", ms=6, zorder=7)
+        axR.set_xlim(-lim, lim)
+        axR.set_ylim(-lim, lim)
+        axR.set_aspect("equal")
+        axR.set_axis_off()
+        line, = axR.plot([], [], color="0.15", lw=1.4)
+        dots, = axR.plot([], [], "o", color=LOAD_COLOR, ms=5, mec="white", mew=0.5, zorder=5)
+        label = axR.text(0.02, 0.02, "", transform=axR.transAxes, fontsize=9)
+        name = sp.state if sp.state not in ("star", "daisy") else f"{sp.state} hexagram"
+        fig.suptitle(f"{name}, {sp.load_kind} bend, $L\\kappa_n/2\\pi$ = {kn_label(sp.kn)} → "
+                     f"{SHORT.get(fs, fs)}", fontsize=10)
+
+        def draw(i):
+            kind, T, b, M = plan[i]
+            P, L = rings[i]
+            Q = np.vstack([P, P[:1]])
+            u, v = project(Q, "iso")
+            line.set_data(u, v)
+            if kind == "final":
+                line.set_color(col)
+                dots.set_data([], [])
+                label.set_text("released: " + SHORT.get(fs, fs))
+            else:
+                line.set_color("0.15")
+                lu, lv = project(L, "iso")
+                dots.set_data(lu, lv)
+                label.set_text(rf"$\Theta$ = {T / math.pi:.3f}π")
+            marker.set_data([T / math.pi], [M])
+            return line, dots, marker, label
+
+        anim = manim.FuncAnimation(fig, draw, frames=len(plan), blit=False)
+        out_base = Path(out_base)
+        out_base.parent.mkdir(parents=True, exist_ok=True)
+        files = [out_base.with_suffix(".gif")]
+        anim.save(files[0], writer=manim.PillowWriter(fps=fps), dpi=90)
+        if mp4 and shutil.which("ffmpeg"):
+            f = out_base.with_suffix(".mp4")
+            try:
+                anim.save(f, writer=manim.FFMpegWriter(fps=fps), dpi=110)
+                files.append(f)
+            except Exception as exc:  # noqa: BLE001 - the GIF is the product; MP4 is a bonus
+                log.warning("MP4 not written: %s", exc)
+        plt.close(fig)
+    sp.flush()
+    return files
+
+
+def animate_run(run_dir: Path, out: Path | None = None, n_frames: int = 80, fps: int = 15,
+                left_sign: float = 1.0) -> list:
+    """Animate the run in `run_dir` (its summary.json gives state, load, kn, ring, tol): the
+    transition is recomputed (about a second) and written as run_dir/animation.gif (+ .mp4)."""
+    from .pathcache import StoredPath
+    from .states import Ring
+    from .transition import transition
+    s = read_run(run_dir)
+    ring = Ring(**s["ring"])
+    t = transition(s["state"], s["load"], float(s["kn"]), ring=ring, tol=float(s["tol"]), left_sign=left_sign)
+    sp = StoredPath.from_transition(t)
+    base = Path(out) if out is not None else Path(run_dir) / "animation"
+    return animate_path(sp, base.with_suffix(""), n_frames=n_frames, fps=fps)

@@ -1,0 +1,142 @@
+"""The `hexatlas scene`, `hexatlas figures` and `hexatlas animate` commands (and `run --animate`).
+No numerics here: arguments are checked, the modules called, files written."""
+from __future__ import annotations
+
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+
+import click
+
+log = logging.getLogger("hexatlas")
+
+DEFAULT_FIGURE_SPEC = Path("atlas_specs") / "figures.toml"
+
+
+def _fmt(v, f="{:.6g}"):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f.format(v)
+
+
+@click.command()
+@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=None,
+              help="output directory [default: outputs/scenes/<scene name>/]")
+@click.option("--no-plot", is_flag=True, help="skip the per-step path.png files")
+@click.option("-q", "--quiet", is_flag=True, help="print nothing")
+def scene(spec, out, no_plot, quiet):
+    """Run a scene: a ring taken through a sequence of loadings (SPEC: TOML), each step
+    starting in the state the previous one reached.  Writes DIR/step-N/ (run files),
+    DIR/scene.csv and DIR/landscape.png/.svg."""
+    from .output import write_run
+    from .scene import SceneError, SceneSpecError, load_scene, run_scene
+    try:
+        sc = load_scene(spec)
+    except SceneSpecError as exc:
+        raise click.ClickException(str(exc)) from None
+    out = out or Path("outputs") / "scenes" / sc.name
+    t0 = time.perf_counter()
+    try:
+        res = run_scene(sc)
+    except SceneError as exc:
+        raise click.ClickException(str(exc)) from None
+    out.mkdir(parents=True, exist_ok=True)
+    for s in res.steps:
+        write_run(s.transition, out / f"step-{s.step}", plot=not no_plot)
+    df = res.frame()
+    df.to_csv(out / "scene.csv", index=False, float_format="%.10g")
+    from .figures import kn_label, plot_landscape, save, style
+    with style():
+        fig = plot_landscape(res, title=f"{sc.name}: energy landscape, $L\\kappa_n/2\\pi$ = {kn_label(sc.kn)}")
+        save(fig, out, "landscape")
+    if not quiet:
+        lines = [f"scene {sc.name}: kn = {sc.kn:.6g}, {len(res.steps)} steps, "
+                 f"{time.perf_counter() - t0:.1f} s"]
+        for s in res.steps:
+            flag = "" if s.expected in (None, s.final_state) else f"  (expected {s.expected})"
+            lines.append(f"  step {s.step} (path {s.path}): {s.start_state} --{s.load}--> {s.final_state}{flag}"
+                         f"   U {_fmt(s.energy_initial)} -> {_fmt(s.energy_final)}, barrier {_fmt(s.barrier)},"
+                         f" W {_fmt(s.work)}")
+        lines.append(f"  written to {out}")
+        click.echo("\n".join(lines))
+    bad = [s for s in res.steps if s.status != "ok" or (s.expected and s.expected != s.final_state)]
+    if bad:
+        sys.exit(1)
+
+
+@click.command()
+@click.argument("spec", type=click.Path(dir_okay=False, path_type=Path), required=False)
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("outputs") / "figures",
+              show_default=True, help="output directory")
+@click.option("--only", multiple=True, help="make only the figure with this name (repeatable)")
+@click.option("-q", "--quiet", is_flag=True, help="print nothing")
+def figures(spec, out, only, quiet):
+    """Write the paper's figures described by SPEC [default: atlas_specs/figures.toml] as PNG
+    and SVG; computed paths are cached under OUT/cache/ and reused."""
+    from .figures import FigureSpecError, make_figures
+    spec = spec or DEFAULT_FIGURE_SPEC
+    try:
+        written = make_figures(spec, out, only=set(only) or None)
+    except FigureSpecError as exc:
+        raise click.ClickException(str(exc)) from None
+    st = written.pop("_stats")
+    if not quiet:
+        for name, files in written.items():
+            click.echo(f"  {name}: " + (", ".join(str(f) for f in files) if files else "skipped (see warning)"))
+        click.echo(f"figures: {sum(len(v) > 0 for v in written.values())} written, paths computed "
+                   f"{st.get('computed', 0)}, reused {st.get('reused', 0)}, {st['seconds']:.1f} s")
+
+
+@click.command()
+@click.argument("run_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="output file stem [default: RUN_DIR/animation(.gif/.mp4)]")
+@click.option("--frames", type=click.IntRange(10, 400), default=80, show_default=True)
+@click.option("--fps", type=click.IntRange(1, 60), default=15, show_default=True)
+@click.option("-q", "--quiet", is_flag=True, help="print nothing")
+def animate(run_dir, out, frames, fps, quiet):
+    """Animate a run directory written by `hexatlas run`: GIF (and MP4 where ffmpeg exists)
+    of the ring along its path beside the M-T curve."""
+    from .animation import animate_run
+    try:
+        files = animate_run(run_dir, out, n_frames=frames, fps=fps)
+    except (FileNotFoundError, ValueError) as exc:
+        raise click.ClickException(str(exc)) from None
+    if not quiet:
+        click.echo("written " + ", ".join(str(f) for f in files))
+
+
+def _add_animate_to_run(main):
+    """`hexatlas run ... --animate`: also write the animation into the run directory."""
+    run = main.commands.get("run")
+    if run is None or any(p.name == "animate" for p in run.params):
+        return
+    run.params.append(click.Option(["--animate", "animate_run_dir"], is_flag=True,
+                                   help="also write animation.gif (and .mp4) into the output directory"))
+    inner = run.callback
+
+    def callback(animate_run_dir=False, **kw):
+        from .output import default_run_dir
+        code = 0
+        try:
+            inner(**kw)
+        except SystemExit as exc:
+            code = exc.code or 0
+        if animate_run_dir:
+            from .animation import animate_run
+            d = kw.get("out") or default_run_dir(kw["state"], kw["load"], kw["kn"])
+            files = animate_run(d)
+            if not kw.get("quiet"):
+                click.echo("  animation        " + ", ".join(str(f) for f in files))
+        if code:
+            sys.exit(code)
+
+    run.callback = callback
+
+
+def register(main):
+    for cmd in (scene, figures, animate):
+        if cmd.name not in main.commands:
+            main.add_command(cmd)
+    _add_animate_to_run(main)
