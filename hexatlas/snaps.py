@@ -20,7 +20,7 @@ from .continuation import ContinuationOptions, ConvergenceError, PathPoint, _Cou
     _tangent, correct_at
 from .relax import DiscreteQuarter, left_unknowns, sample_elements
 
-__all__ = ["Landing", "land", "release", "SnapError"]
+__all__ = ["Landing", "land", "release", "SnapError", "stability_eigenvalue"]
 
 
 class SnapError(RuntimeError):
@@ -39,9 +39,23 @@ class Landing:
     offset: float             # T offset used
 
 
-def _stability(dq, z, T, free_T):
-    ev = dq.reduced_hessian_eigenvalues(z, T, free_T)
-    return float(ev[0])
+#: elements per unit edge of the discrete rod that judges stability (the relaxation uses a
+#: finer one); the smallest eigenvalue of a stable landing is O(0.1) in the energy metric,
+#: well above this model's discretization error (~1e-3)
+STABILITY_RESOLUTION = 16
+
+
+def stability_eigenvalue(problem, x, free_T: bool = False) -> float:
+    """Smallest eigenvalue of the reduced Hessian of the discrete rod at the continuous
+    solution x (sampled on STABILITY_RESOLUTION elements per edge and projected onto the
+    discrete end constraint).  > 0: stable at fixed T (free_T: with the loaded end free)."""
+    from .relax import _project_onto
+    dq = DiscreteQuarter(problem.model, STABILITY_RESOLUTION, problem.left_sign)
+    k_el = sample_elements(problem, dq, x)
+    z = dq.pack(k_el, x[2], x[-1], free_T)
+    nz, Ti, gi, gs = dq.layout(free_T)
+    _project_onto(z, dq.metric_inverse(free_T), dq.lens, Ti, x[-1], gi, 0.0, gs, 1e-13)
+    return float(dq.reduced_hessian_eigenvalues(z, x[-1], free_T)[0])
 
 
 def land(problem, dq: DiscreteQuarter, start: PathPoint, nudge: PathPoint, offset: float = 0.01,
@@ -80,7 +94,7 @@ def land(problem, dq: DiscreteQuarter, start: PathPoint, nudge: PathPoint, offse
             reason = "the relaxation settled on the branch just left"
             offset *= 3.0
             continue
-        lam = _stability(dq, rel.z, T1, False)
+        lam = stability_eigenvalue(problem, pt.x, False)
         if lam <= 0:
             reason = f"the landing state is not stable (eigenvalue {lam:.3g})"
             offset *= 3.0
@@ -113,6 +127,6 @@ def release(problem, dq: DiscreteQuarter, end: PathPoint, opts: ContinuationOpti
         x, H, J, M, dM, U, it = _newton(f, x0, lambda x, M, dM: (M, dM), opts)
     except ConvergenceError as exc:
         raise SnapError(f"Newton polish of the released state failed ({exc})") from None
-    lam = _stability(dq, rel.z, Tz, True)
+    lam = stability_eigenvalue(problem, x, True)
     pt = PathPoint(x, np.full(len(x), np.nan), M, dM, U, end.arclength, it)
     return pt, lam, rel.iterations

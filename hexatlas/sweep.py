@@ -89,10 +89,10 @@ def run_point(task: Task, out: str | Path | None = None) -> dict:
         d = point_dir(Path(out), task)
         d.mkdir(parents=True, exist_ok=True)
         if t is not None:
-            _atomic_text(d / "path.csv", t.path_frame("history").to_csv(index=False, float_format="%.12g"))
-            _atomic_text(d / "connected_path.csv", t.path_frame("connected").to_csv(index=False, float_format="%.12g"))
+            _atomic_text(d / "path.csv", t.path_frame("history").to_csv(index=False))
+            _atomic_text(d / "connected_path.csv", t.path_frame("connected").to_csv(index=False))
             if t.final is not None:
-                _atomic_text(d / "shape_final.csv", shape_frame(t, t.final).to_csv(index=False, float_format="%.8g"))
+                _atomic_text(d / "shape_final.csv", shape_frame(t, t.final).to_csv(index=False))
         write_json(d / "summary.json", s)          # last: marks the point finished
     return _row(task, s)
 

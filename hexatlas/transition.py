@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .bvp import ReducedShooting, steps_for_tolerance
+from .bvp import RK_ORDER, ReducedShooting, steps_for_tolerance
 from .classify import Features, classify_features, shape_features
 from .continuation import (ContinuationOptions, ConvergenceError, Event, PathPoint, RawPath,
                            _Counter, _newton, _point_on_step, continue_path, correct_at)
@@ -119,6 +119,17 @@ class Transition:
         """U at the first M = 0 after the maximum of M, minus U(0) (connected path)."""
         _, zero = self._moment_events()
         return None if zero is None else zero.point.U - self.energy_initial
+
+    def relative_error(self) -> float | None:
+        """Largest relative error estimate of the reported quantities (angles relative
+        to pi), or None when nothing was estimated."""
+        mx, zero = self._moment_events()
+        vals = {"barrier": self.barrier, "moment_max": None if mx is None else mx.point.M,
+                "energy_final": self.energy_final,
+                "theta_moment_zero": None if zero is None else math.pi}
+        out = [err / abs(vals[k]) for k, err in self.error_estimates.items()
+               if vals.get(k) is not None and abs(vals[k]) > 1e-12]
+        return max(out) if out else None
 
     # ------------------------------------------------------------------ tables and shapes
     def path_frame(self, which: str = "history"):
@@ -241,6 +252,21 @@ def transition(state: str, load: str, kn: float, ring: Ring | None = None, tol: 
     t0 = time.perf_counter()
     model = quarter_model(state, load, kn, ring)
     n = steps_for_tolerance(tol)
+    for attempt in range(MAX_REFINEMENTS + 1):
+        t = _solve(model, n, tol, snaps, estimate_error, left_sign, relax_resolution, snap_offset)
+        worst = t.relative_error()
+        if not estimate_error or t.status != "ok" or worst is None or worst <= tol:
+            break
+        # resolution matched to the tolerance: the error falls as n^-8
+        n = int(math.ceil(n * (worst / tol) ** (1.0 / RK_ORDER) * 1.2))
+    t.seconds = time.perf_counter() - t0
+    return t
+
+
+MAX_REFINEMENTS = 2
+
+
+def _solve(model, n, tol, snaps, estimate_error, left_sign, relax_resolution, snap_offset):
     problem = ReducedShooting(model, n, left_sign)
     opts = _options(tol)
     connected = continue_path(problem, problem.planar_start(), opts)
@@ -258,7 +284,6 @@ def transition(state: str, load: str, kn: float, ring: Ring | None = None, tol: 
             t.final_state = "returned" if connected.status == "returned" else "unresolved"
     if estimate_error and t.status == "ok":
         t.error_estimates = _estimate_errors(t, opts)
-    t.seconds = time.perf_counter() - t0
     return t
 
 
@@ -312,13 +337,9 @@ def _name_final(t: Transition, dq, check_stability: bool = False):
         t.final = end
         t.final_min_eigenvalue = float(lam)
     elif dq is not None and check_stability:
-        z = dq.pack(_sample(t, dq, end), end.x[2], end.T, True)
-        t.final_min_eigenvalue = float(dq.reduced_hessian_eigenvalues(z, end.T, True)[0])
+        from .snaps import stability_eigenvalue
+        t.final_min_eigenvalue = stability_eigenvalue(t.problem, end.x, True)
     shp = quarter_shape(t.problem, t.final.x, 96)
     t.features = shape_features(shp, m.loops, m.ring.thickness)
     t.final_state, t.edge_contact = classify_features(t.features)
 
-
-def _sample(t, dq, point):
-    from .relax import sample_elements
-    return sample_elements(t.problem, dq, point.x)

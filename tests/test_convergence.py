@@ -83,9 +83,6 @@ def test_steps_for_tolerance():
         transition("star", "corner", 1 / 3, tol=-1.0)
 
 
-@pytest.mark.xfail(strict=True, reason="engine bug: steps_for_tolerance is calibrated on the star "
-                   "under corner bend only; for the 3-loop '8' under edge bend at tol = 1e-8 (n = 5) "
-                   "the reported moment_max is off by 1.07e-7 relative (3.3e-6 absolute), 10x tol")
 def test_tolerance_is_met_beyond_the_calibration_case(opts):
     """transition(tol=...) promises the reported quantities to the relative tolerance tol.
     Checked on the "8" under edge bend at its stress-free kn = 1 against n = 32."""
