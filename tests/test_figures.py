@@ -1,0 +1,169 @@
+"""Figures, the path cache and the animation: files produced, non-trivial, from the saved data."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+from PIL import Image
+
+from hexatlas.cli import main
+from hexatlas.figures import load_figure_spec, FigureSpecError
+from hexatlas.pathcache import cached_transition, cache_stem
+
+ROOT = Path(__file__).resolve().parents[1]
+TOL = 1e-6
+
+
+def ink(png: Path) -> float:
+    """Fraction of pixels that are not background (white / transparent)."""
+    im = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    return float((im.sum(axis=2) < 3 * 235).mean())
+
+
+SPEC = """
+tol = 1e-6
+cache = "cache"
+[[figure]]
+name = "family"
+kind = "family"
+title = "family"
+state = "star"
+load = "corner"
+  [[figure.groups]]
+  title = "(c)"
+  kn = [0.20, "1/3"]
+  [[figure.groups]]
+  title = "(d)"
+  kn = ["1/3", 0.45]
+[[figure]]
+name = "top"
+kind = "snapshots"
+state = "star"
+load = "corner"
+view = "top"
+  [[figure.case]]
+  kn = "1/3"
+  thetas = [0, 0.5, 1]
+[[figure]]
+name = "iso"
+kind = "snapshots"
+state = "star"
+load = "corner"
+view = "iso"
+  [[figure.case]]
+  kn = 0.45
+  thetas = [0, 0.5, 1]
+[[figure]]
+name = "phase"
+kind = "phase_map"
+states = ["star"]
+ranges = "RANGES"
+[[figure]]
+name = "missing-phase"
+kind = "phase_map"
+states = ["star"]
+ranges = "does/not/exist.csv"
+[[figure]]
+name = "loop"
+kind = "scene"
+scene = "mini-scene.toml"
+thetas = [0, 0.5, 1]
+"""
+
+MINI_SCENE = 'name = "mini"\nkn = "2/3"\ntol = 1e-6\nstart = "daisy"\n[[step]]\nload = "corner"\n'
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    d = tmp_path_factory.mktemp("figs")
+    ranges = d / "ranges.csv"
+    pd.DataFrame({"state": ["star", "star", "star"], "load": ["corner", "corner", "edge"],
+                  "kn_min": [0.03, 0.30, 0.03], "kn_max": [0.30, 0.36, 0.78],
+                  "final_state": ["3-loop-line", "3-loop-line", "daisy-hexagram"],
+                  "edge_contact": [False, False, False], "n_points": [28, 7, 76]}).to_csv(ranges, index=False)
+    spec = d / "figures.toml"
+    spec.write_text(SPEC.replace("RANGES", str(ranges)))
+    (d / "mini-scene.toml").write_text(MINI_SCENE)
+    out = d / "out"
+    r1 = CliRunner().invoke(main, ["figures", str(spec), "--out", str(out)])
+    r2 = CliRunner().invoke(main, ["figures", str(spec), "--out", str(out)])
+    return d, out, r1, r2
+
+
+@pytest.mark.parametrize("name", ["family", "top", "iso", "phase", "loop"])
+def test_figure_files_non_trivial(made, name):
+    _, out, r1, _ = made
+    assert r1.exit_code == 0, r1.output
+    png, svg = out / f"{name}.png", out / f"{name}.svg"
+    assert png.exists() and svg.exists()
+    assert ink(png) > 0.01, f"{png} looks empty"
+    assert svg.stat().st_size > 10_000
+
+
+def test_missing_ranges_skipped_with_warning(made):
+    _, out, r1, _ = made
+    assert not (out / "missing-phase.png").exists()
+    assert "missing-phase: skipped" in r1.output
+
+
+def test_second_run_reuses_paths(made):
+    _, out, r1, r2 = made
+    assert r2.exit_code == 0, r2.output
+    assert "computed 0," in r2.output and "computed 0," not in r1.output
+    assert list((out / "cache").glob("*-history.csv"))
+
+
+def test_plotted_curves_are_the_saved_data(made):
+    """The dense curve passes through every saved point of the cached path CSV."""
+    _, out, _, _ = made
+    sp = cached_transition("star", "corner", 1 / 3, tol=TOL, cache_dir=out / "cache")
+    saved = pd.read_csv(out / "cache" / f"{sp.stem}-history.csv")
+    c = sp.curve("history", n=12)
+    g = c[c.branch == 0]
+    assert np.allclose(g.theta.to_numpy()[::12], saved.theta.to_numpy(), atol=1e-12)
+    assert np.allclose(g.moment.to_numpy()[::12], saved.moment.to_numpy(), atol=1e-12)
+    # and agrees with the run's own files (same engine call, same numbers)
+    meta = json.loads((out / "cache" / f"{sp.stem}.json").read_text())
+    assert meta["summary"]["final_state"] == "3-loop-line"
+    assert meta["params"]["tol"] == TOL and sp.stem == cache_stem(meta["params"])
+
+
+def test_bad_figure_spec_one_line(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text('[[figure]]\nname = "x"\nkind = "snapshots"\nstate = "star"\nload = "corner"\n'
+                 'view = "side"\n[[figure.case]]\nkn = 0.3\nthetas = [0]\n')
+    with pytest.raises(FigureSpecError, match=rf"^{p}: figure\[0\]\.view: "):
+        load_figure_spec(p)
+    r = CliRunner().invoke(main, ["figures", str(p), "--out", str(tmp_path / "o")])
+    assert r.exit_code != 0
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and str(p) in lines[0] and "figure[0].view" in lines[0]
+
+
+def test_shipped_figure_spec_is_valid():
+    spec = load_figure_spec(ROOT / "atlas_specs" / "figures.toml")
+    kinds = {f["kind"] for f in spec["figures"]}
+    assert kinds == {"family", "snapshots", "phase_map", "scene"}
+
+
+def test_animate_run_dir(tmp_path):
+    run = tmp_path / "run"
+    r = CliRunner().invoke(main, ["run", "--state", "star", "--load", "corner", "--kn", "0.45",
+                                  "--tol", "1e-6", "--out", str(run), "--no-plot", "-q"])
+    assert r.exit_code == 0, r.output
+    r = CliRunner().invoke(main, ["animate", str(run), "--frames", "20"])
+    assert r.exit_code == 0, r.output
+    gif = run / "animation.gif"
+    im = Image.open(gif)
+    assert im.n_frames >= 10
+    im.seek(im.n_frames // 2)
+    assert ink_of(im) > 0.01
+    r = CliRunner().invoke(main, ["animate", str(tmp_path / "nothing")])
+    assert r.exit_code != 0 and "summary.json" in r.output
+
+
+def ink_of(im) -> float:
+    a = np.asarray(im.convert("RGB")).astype(int)
+    return float((a.sum(axis=2) < 3 * 235).mean())
