@@ -58,17 +58,19 @@ def test_full_model_agrees_with_reduced_model(full_path, opts):
     assert dx < 1e-8 and dM < 1e-8 and dU < 1e-8, (dx, dM, dU)
 
 
-def test_full_model_events_match_reduced(full_path, get_transition):
+def test_full_model_events_match_reduced(full_path, opts):
+    """The events of the full model's path are those of the reduced model's path at the
+    same resolution."""
     m, red, full, raw = full_path
-    t = get_transition(m.state, m.load, m.kn)
+    rpath = continue_path(red, red.planar_start(), opts)
     mx_f, z_f = moment_events(raw)
-    mx_r, z_r = moment_events(t.connected)
+    mx_r, z_r = moment_events(rpath)
     assert mx_f.M == pytest.approx(mx_r.M, rel=1e-8, abs=1e-8)
     assert mx_f.T == pytest.approx(mx_r.T, abs=1e-7)
     assert z_f.T == pytest.approx(z_r.T, abs=1e-8)
     assert z_f.U == pytest.approx(z_r.U, rel=1e-8)
     folds_f = [e.point.T for e in raw.events if e.kind == "fold"]
-    assert folds_f == pytest.approx(t.folds, abs=1e-7)
+    assert folds_f == pytest.approx([e.point.T for e in rpath.events if e.kind == "fold"], abs=1e-7)
 
 
 @pytest.mark.parametrize("N0", [(0.01, -0.02, 0.015), (0.3, -0.2, 0.5)])
