@@ -489,18 +489,19 @@ def plot_landscape(result, ax=None, title=None):
     lo, hi = curves.coord.min(), curves.coord.max()
     for m in minima:
         ax.plot(m["coord"], m["energy"], "o", color=state_color(m["state"]), ms=6, mec="k", mew=0.6, zorder=6)
-        ha, dx = "center", 0
+        # labels below interior minima; beside the minima at the two ends of the coordinate
+        ha, va, dx, dy = "center", "top", 0, -8
         if m["coord"] <= lo + 1e-9:
-            ha, dx = "left", -4
+            ha, va, dx, dy = "right", "center", -8, 0
         elif m["coord"] >= hi - 1e-9:
-            ha, dx = "right", 4
+            ha, va, dx, dy = "left", "center", 8, 0
         ax.annotate(f"{m['label']}: {SHORT.get(m['state'], m['state'])}\n$UL/GJ$ = {m['energy']:.2f}",
-                    (m["coord"], m["energy"]), xytext=(dx, -8), textcoords="offset points", ha=ha, va="top",
+                    (m["coord"], m["energy"]), xytext=(dx, dy), textcoords="offset points", ha=ha, va=va,
                     fontsize=7.5, color=state_color(m["state"]), fontweight="bold")
-    ax.set_ylim(min(curves.energy.min(), 0) - 0.2 * ymax, ymax * 1.08)
+    ax.set_ylim(min(curves.energy.min(), 0) - 0.3 * ymax, ymax * 1.08)
     names = list(dict.fromkeys(curves.path))
-    ax.set_xlim(lo - 0.12, hi + 0.12)
-    ticks = np.arange(math.floor(lo), math.ceil(hi) + 1)
+    ax.set_xlim(lo - (0.75 if lo < 0 else 0.12), hi + 0.75)
+    ticks = np.arange(math.floor(lo + 1e-9), math.ceil(hi - 1e-9) + 1)
     ax.set_xticks(ticks)
     ax.set_xticklabels([f"{abs(int(t))}" for t in ticks])
     if len(names) == 2:
