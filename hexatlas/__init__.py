@@ -23,9 +23,17 @@ Quick start::
     t = hexatlas.transition("star", "corner", 1/3)
     t.final_state, t.barrier, t.path_frame()
 """
-from .section import stiffness_ratios, torsion_factor
-from .states import Ring, quarter_model, STATES, LOADS
-from .transition import Transition, transition
+import os as _os
+
+# hexatlas solves many small dense systems; a multithreaded BLAS only adds overhead (and,
+# on a loaded machine, spin-waiting).  Keep it to one thread unless the user said otherwise
+# (effective when hexatlas is imported before numpy, as by the CLI and its workers).
+for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    _os.environ.setdefault(_v, "1")
+
+from .section import stiffness_ratios, torsion_factor  # noqa: E402
+from .states import Ring, quarter_model, STATES, LOADS  # noqa: E402
+from .transition import Transition, transition  # noqa: E402
 
 __all__ = ["Ring", "quarter_model", "transition", "Transition", "stiffness_ratios",
            "torsion_factor", "STATES", "LOADS"]

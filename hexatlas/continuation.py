@@ -252,7 +252,7 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
         if sb != A.bordered_sign:
             events.append(Event("branch_point", B, len(pts)))
         # events between A and B, in order of arclength
-        found = _events_between(f, A, B, h, opts)
+        found = _events_between(f, A, B, h, opts, T_min)
         stop = None
         for kind, P in found:
             if kind == "end" and A.T < opts.T_end <= B.T:
@@ -284,7 +284,7 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
     return RawPath(pts, events, status, message, f.iterations, f.evaluations, rejected)
 
 
-def _events_between(f, A, B, h, opts):
+def _events_between(f, A, B, h, opts, T_min=0.0):
     """Events in the step A -> B, each solved for, sorted by arclength."""
     out = []
     tests = [
@@ -292,7 +292,7 @@ def _events_between(f, A, B, h, opts):
         ("moment_max", lambda P: float(P.dM @ P.tangent)),
         ("moment_zero", lambda P: P.M),
         ("end", lambda P: P.T - opts.T_end),
-        ("returned", lambda P: P.T - 0.0),
+        ("returned", lambda P: P.T - T_min),
     ]
     for kind, g in tests:
         ga, gb = g(A), g(B)
@@ -308,7 +308,7 @@ def _events_between(f, A, B, h, opts):
             continue
         if kind == "returned" and not (ga > 0 >= gb):
             continue
-        P = _locate(f, A, B, h, g, kind, opts)
+        P = _locate(f, A, B, h, g, kind, opts, T_min)
         if P is not None:
             out.append((kind, P))
     out.sort(key=lambda kp: kp[1].arclength)
@@ -324,7 +324,7 @@ def _point_on_step(f, A, s, opts, x_guess=None, constraint=None):
     return PathPoint(x, t, M, dM, U, A.arclength + float(np.linalg.norm(x - A.x)), it)
 
 
-def _locate(f, A, B, h, g, kind, opts):
+def _locate(f, A, B, h, g, kind, opts, T_min=0.0):
     """Solve g = 0 between A and B.  T-events and M = 0 are solved directly by Newton
     with the event as the extra equation; folds and maxima of M by the Illinois method
     on the arclength along the step."""
@@ -333,7 +333,7 @@ def _locate(f, A, B, h, g, kind, opts):
     guess = A.x + w * (B.x - A.x)
     try:
         if kind in ("end", "returned"):
-            Tt = opts.T_end if kind == "end" else 0.0
+            Tt = opts.T_end if kind == "end" else T_min
             e = np.zeros(len(A.x)); e[-1] = 1.0
             return _point_on_step(f, A, w * h, opts, guess, lambda x, M, dM: (x[-1] - Tt, e))
         if kind == "moment_zero":

@@ -230,6 +230,29 @@ def relax_kernel(z, minv, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, step, beta, g
     return z, it, gn, lam
 
 
+@njit(cache=True)
+def lagrangian_hessian(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps):
+    """Central-difference Hessian of E(z) - lam . C(z) (exact gradients differenced)."""
+    nz = z.shape[0]
+    H = np.empty((nz, nz))
+    gp = np.empty(nz)
+    gm = np.empty(nz)
+    zz = z.copy()
+    for j in range(nz):
+        zz[j] = z[j] + eps
+        energy_grad(zz, lens, k0e, a, b, Mn, gp)
+        _, Ap = constraint(zz, lens, Ti, Tf, gi, gf, gs, True)
+        zz[j] = z[j] - eps
+        energy_grad(zz, lens, k0e, a, b, Mn, gm)
+        _, Am = constraint(zz, lens, Ti, Tf, gi, gf, gs, True)
+        zz[j] = z[j]
+        for i in range(nz):
+            lp = gp[i] - (lam[0] * Ap[0, i] + lam[1] * Ap[1, i] + lam[2] * Ap[2, i])
+            lm = gm[i] - (lam[0] * Am[0, i] + lam[1] * Am[1, i] + lam[2] * Am[2, i])
+            H[i, j] = (lp - lm) / (2.0 * eps)
+    return H
+
+
 # ----------------------------------------------------------------------------- python side
 class RelaxResult:
     def __init__(self, z, iterations, residual, lam, converged):
@@ -331,26 +354,17 @@ class DiscreteQuarter:
         energy_grad(z, self.lens, self.k0e, m.a, m.b, m.Mn, grad)
         C, A = constraint(z, self.lens, Ti, T_fixed, gi, 0.0, gs, True)
         lam = np.linalg.lstsq(A.T, grad, rcond=None)[0]
-
-        def lag_grad(zz):
-            gg = np.empty(nz)
-            energy_grad(zz, self.lens, self.k0e, m.a, m.b, m.Mn, gg)
-            _, AA = constraint(zz, self.lens, Ti, T_fixed, gi, 0.0, gs, True)
-            return gg - AA.T @ lam
-
-        H = np.empty((nz, nz))
-        for j in range(nz):
-            dz = np.zeros(nz)
-            dz[j] = eps
-            H[:, j] = (lag_grad(z + dz) - lag_grad(z - dz)) / (2 * eps)
+        H = lagrangian_hessian(z, lam, self.lens, self.k0e, m.a, m.b, m.Mn, Ti, T_fixed, gi, 0.0,
+                               gs, eps)
         H = 0.5 * (H + H.T)
-        # tangent space basis in metric coordinates w = M^{1/2} z
+        # the tangent space in metric coordinates w = M^{1/2} z: project, and lift the
+        # constraint directions far above the spectrum
         s = np.sqrt(minv)
         Hs = (H * s[:, None]) * s[None, :]
         As = A * s[None, :]
-        Qf, _ = np.linalg.qr(As.T, mode="complete")
-        Z = Qf[:, 3:]
-        return np.linalg.eigvalsh(Z.T @ Hs @ Z)
+        P = np.eye(nz) - As.T @ np.linalg.solve(As @ As.T, As)
+        ev = np.linalg.eigvalsh(P @ Hs @ P + 1e6 * (np.eye(nz) - P))
+        return ev[ev < 1e5]
 
 
 def sample_elements(problem, dq: DiscreteQuarter, x) -> np.ndarray:

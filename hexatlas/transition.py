@@ -66,6 +66,7 @@ class Transition:
     status: str = "ok"
     message: str = ""
     error_estimates: dict = field(default_factory=dict)
+    branch_check: dict | None = None
     seconds: float = 0.0
 
     # ------------------------------------------------------------------ events
@@ -124,7 +125,9 @@ class Transition:
         """Largest relative error estimate of the reported quantities (angles relative
         to pi), or None when nothing was estimated."""
         mx, zero = self._moment_events()
-        vals = {"barrier": self.barrier, "moment_max": None if mx is None else mx.point.M,
+        # the barrier is a difference of energies: relative to the energy it is taken at
+        vals = {"barrier": None if zero is None else max(abs(self.barrier), abs(zero.point.U)),
+                "moment_max": None if mx is None else mx.point.M,
                 "energy_final": self.energy_final,
                 "theta_moment_zero": None if zero is None else math.pi}
         out = [err / abs(vals[k]) for k, err in self.error_estimates.items()
@@ -182,6 +185,7 @@ class Transition:
             "newton_iterations": self.connected.newton_iterations
             + sum(p.newton_iterations for p in self.history[1:]),
             "seconds": self.seconds,
+            "branch_check": self.branch_check,
             "error_estimate": self.error_estimates.get("barrier"),
             "error_estimates": self.error_estimates,
         }
@@ -206,11 +210,14 @@ def _truncate(path: RawPath, event: Event) -> RawPath:
                    path.newton_iterations, path.evaluations, path.rejected_steps)
 
 
-def _estimate_errors(t: Transition, opts) -> dict:
-    """|Q_n - Q_2n| for the reported quantities, re-solving each at double resolution."""
+def _estimate_errors(t: Transition, opts, final_only: bool = False) -> dict:
+    """|Q_n - Q_2n| for the reported quantities, re-solving each at double resolution:
+    the connected path's events, or (final_only) the final state's energy."""
     fine = t.problem.refined(2.0)
     out = {}
     mx, zero = t._moment_events()
+    if final_only:
+        mx = zero = None
     f = _Counter(fine)
     try:
         if zero is not None:
@@ -251,26 +258,20 @@ def transition(state: str, load: str, kn: float, ring: Ring | None = None, tol: 
         raise ValueError(f"tol must lie in [1e-14, 1e-2], got {tol!r}")
     t0 = time.perf_counter()
     model = quarter_model(state, load, kn, ring)
+    opts = _options(tol)
     n = steps_for_tolerance(tol)
     for attempt in range(MAX_REFINEMENTS + 1):
-        t = _solve(model, n, tol, snaps, estimate_error, left_sign, relax_resolution, snap_offset)
+        problem = ReducedShooting(model, n, left_sign)
+        connected = continue_path(problem, problem.planar_start(), opts)
+        t = Transition(model=model, tol=tol, n=n, problem=problem, connected=connected)
+        if not estimate_error or connected.status == "unresolved":
+            break
+        t.error_estimates = _estimate_errors(t, opts)
         worst = t.relative_error()
-        if not estimate_error or t.status != "ok" or worst is None or worst <= tol:
+        if worst is None or worst <= tol:
             break
         # resolution matched to the tolerance: the error falls as n^-8
         n = int(math.ceil(n * (worst / tol) ** (1.0 / RK_ORDER) * 1.2))
-    t.seconds = time.perf_counter() - t0
-    return t
-
-
-MAX_REFINEMENTS = 2
-
-
-def _solve(model, n, tol, snaps, estimate_error, left_sign, relax_resolution, snap_offset):
-    problem = ReducedShooting(model, n, left_sign)
-    opts = _options(tol)
-    connected = continue_path(problem, problem.planar_start(), opts)
-    t = Transition(model=model, tol=tol, n=n, problem=problem, connected=connected)
     if connected.status == "unresolved" and not _first_forward_fold(connected):
         t.status, t.message = "unresolved", connected.message
     if snaps and t.status == "ok":
@@ -283,8 +284,12 @@ def _solve(model, n, tol, snaps, estimate_error, left_sign, relax_resolution, sn
         else:
             t.final_state = "returned" if connected.status == "returned" else "unresolved"
     if estimate_error and t.status == "ok":
-        t.error_estimates = _estimate_errors(t, opts)
+        t.error_estimates.update(_estimate_errors(t, opts, final_only=True))
+    t.seconds = time.perf_counter() - t0
     return t
+
+
+MAX_REFINEMENTS = 2
 
 
 def _follow_history(t: Transition, opts, relax_resolution, snap_offset):
@@ -317,7 +322,33 @@ def _follow_history(t: Transition, opts, relax_resolution, snap_offset):
         return
     end = t.history[-1].points[-1]
     t.final = end
+    if t.snaps:
+        t.branch_check = _check_final_branch(t, opts)
     _name_final(t, dq)
+
+
+def _check_final_branch(t: Transition, opts) -> dict:
+    """Continue the final branch backwards from T = pi to the last landing angle: it must
+    contain the landing state, have no fold in between and be stable along the way."""
+    from .snaps import stability_eigenvalue
+    L = t.snaps[-1]
+    end = t.history[-1].points[-1]
+    back = ContinuationOptions(**{**opts.__dict__, "stop_on_fold": False, "T_end": 10.0})
+    raw = continue_path(t.problem, end.x, back, direction=-end.tangent, T_min=L.theta_to)
+    out = {"ok": False, "landing_distance": None, "min_eigenvalue": None, "message": raw.message}
+    if raw.status != "returned":
+        return out
+    # stability changes only at folds and branch points, which the continuation detects:
+    # none on the way and stable at pi means stable all along
+    folds = [e for e in raw.events if e.kind in ("fold", "branch_point")]
+    P = raw.points[-1]
+    dist = float(np.linalg.norm(P.x - L.point.x))
+    lam = stability_eigenvalue(t.problem, end.x)
+    out.update(landing_distance=dist, min_eigenvalue=lam, folds=len(folds),
+               ok=bool(dist < 1e-6 and not folds and lam > 0),
+               message="backward branch from pi reaches the landing state, stable, no fold"
+               if dist < 1e-6 and not folds and lam > 0 else "backward branch check failed")
+    return out
 
 
 def _name_final(t: Transition, dq, check_stability: bool = False):
