@@ -151,11 +151,16 @@ def evaluate_reduced(x, prescribed, left_sign, loops, U0, xi, k0, nsteps, a, b, 
             J[r, 3] += Vd[r, l] * y[3 + l]
             for cc in range(m):
                 J[r, cc] += V[r, l] * S[3 + l, cc]
+    # the moment conjugate to T (dU/dT = 2 M): at the loaded point, plus, when the free
+    # end is turned too (corner+edge), left_sign times the moment there, -4 pi k3(0)
     f = -4.0 * math.pi * loops
     M = f * y[2]
     dM = np.zeros(4)
     for cc in range(m):
         dM[cc] = f * S[2, cc]
+    if prescribed:
+        M += f * left_sign * x[2]
+        dM[2] += f * left_sign
     U = loops * (2.0 * E + U0)
     return H, J, M, dM, U
 

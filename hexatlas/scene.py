@@ -21,11 +21,10 @@ every inversion into the daisy, so left_sign = +1 prescribes the folding kinemat
 the star at kn = 2/3 folds into the 3-loop line (paper Section 4); with -1 it inverts back
 into the daisy like corner or edge bend alone.  +1 is the default.
 
-Work.  W = 2 * integral of M dT along the loading history (M at each of the two loaded
-points; for corner+edge the mid-edges work too: W = 2 * integral of (M + left_sign M_left) dT
-with M_left L/GJ = -4 pi k3(0) the moment at each loaded mid-edge, checked against dU/dT by
-finite differences).  On every equilibrium branch dU/dT = 2 M (resp. 2 (M + left_sign M_left))
-exactly, so W is computed as the sum over
+Work.  W = 2 * integral of M dT along the loading history, M the engine's moment conjugate
+to T (at each of the two loaded points; for corner+edge it includes the loaded mid-edges,
+M = M_corner + left_sign M_left with M_left L/GJ = -4 pi k3(0)).  On every equilibrium branch
+dU/dT = 2 M exactly, so W is computed as the sum over
 the history's branches of their energy increase; at a snap the ring jumps at fixed T (no
 work, energy dissipated) and is then turned on the landed branch from the fold's T to the
 landing's T (work 2 M_landing dT, first order); the release at T = pi does no work.
@@ -285,7 +284,7 @@ def work_along(sp) -> tuple[float | None, float | None]:
     c = sp.curve("history")
     Wt = 0.0
     for _, g in c.groupby("branch", sort=True):
-        m = g.moment.to_numpy() + sp.params["left_sign"] * g.moment_left.to_numpy()
+        m = g.moment.to_numpy()          # the engine's M is conjugate to T (corner+edge included)
         Wt += 2.0 * float(np.trapezoid(m, g.theta.to_numpy()))
     return W + gaps, Wt + gaps
 

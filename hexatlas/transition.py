@@ -163,6 +163,7 @@ class Transition:
         return {
             "state": m.state, "load": m.load, "kn": m.kn,
             "ring": m.ring.as_dict(), "a": m.a, "b": m.b, "Mn": m.Mn,
+            "left_sign": self.problem.left_sign if m.left_prescribed else None,
             "tol": self.tol, "resolution": self.n,
             "status": self.status, "message": self.message,
             "reached_pi": self.reached_pi, "path_end": self.path_end,
