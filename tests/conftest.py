@@ -18,7 +18,10 @@ from hexatlas.bvp import ReducedShooting
 from hexatlas.continuation import ContinuationOptions
 from hexatlas.states import quarter_model
 
-REFERENCE_DIR = Path("/work/shared/reference")
+#: the independent reference path lives in shared/ beside the repository (as in CI)
+REFERENCE_DIR = next((p for p in (Path(__file__).resolve().parents[2] / "shared" / "reference",
+                                  Path("/work/shared/reference")) if p.is_dir()),
+                     Path(__file__).resolve().parents[2] / "shared" / "reference")
 REFERENCE_CSV = REFERENCE_DIR / "star-corner-kn0.3333.csv"
 #: derived figures of the reference path (its README), printed to 5 decimals
 REFERENCE_FIGURES = {

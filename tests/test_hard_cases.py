@@ -1,0 +1,101 @@
+"""Hard cases of the atlas: folds, snaps to another branch, stability limits, releases."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hexatlas.classify import classify_features, shape_features
+from hexatlas.shapes import quarter_shape
+from hexatlas.transition import transition
+
+
+@pytest.fixture(scope="module")
+def star_edge_025():
+    return transition("star", "edge", 0.25)
+
+
+def test_star_edge_025_fold_same_final_state(star_edge_025):
+    """T increases, decreases and increases again (two folds): the ring snaps at the
+    first fold (near 0.6 pi) onto the part of the same connected path beyond the second
+    fold, and ends as the 3-loop line either way."""
+    t = star_edge_025
+    assert t.reached_pi and len(t.folds) == 2
+    assert 0.55 * math.pi < t.folds[0] < 0.65 * math.pi and t.folds[1] < t.folds[0]
+    assert len(t.snaps) == 1 and t.snaps[0].theta_from == pytest.approx(t.folds[0], abs=1e-12)
+    L = t.snaps[0]
+    assert L.energy_to < L.energy_from and L.min_eigenvalue > 0
+    assert t.final_state == "3-loop-line"
+    end = t.connected.points[-1]
+    f = shape_features(quarter_shape(t.problem, end.x), t.model.loops, t.model.ring.thickness)
+    assert classify_features(f)[0] == "3-loop-line"          # the connected path agrees
+    assert t.branch_check["ok"], t.branch_check
+    # the landing lies on the connected path's last part: same energy at the same T
+    second = [e for e in t.connected.events if e.kind == "fold"][1].point
+    last = [P for P in t.connected.points if P.arclength > second.arclength]
+    Ts = np.array([P.T for P in last]); Us = np.array([P.U for P in last])
+    assert np.interp(L.theta_to, Ts, Us) == pytest.approx(L.energy_to, rel=1e-3)
+
+
+def test_star_corner_above_07_snaps_to_another_branch():
+    """Above ~0.69 the connected path folds back to T = 0 (a loaded, non-planar star):
+    under increasing T the ring snaps at the fold and inverts into the daisy."""
+    t = transition("star", "corner", 0.72)
+    assert t.connected.status == "returned" and not t.reached_pi
+    assert len(t.snaps) == 1
+    L = t.snaps[0]
+    assert 0.25 * math.pi < L.theta_from < 0.33 * math.pi
+    assert L.energy_to < L.energy_from - 1.0 and L.min_eigenvalue > 0
+    assert t.final_state == "daisy-hexagram" and abs(t.final.M) < 1e-8
+    assert t.branch_check["ok"], t.branch_check
+    s = t.summary()
+    assert s["snaps"] == 1 and s["path_end"] == "returned" and s["barrier"] > 0
+
+
+@pytest.mark.parametrize("state, load, kn, final, snaps", [
+    ("star", "corner", 0.03, "3-loop-line", 0),
+    ("star", "corner", 0.78, "daisy-hexagram", 1),
+    ("daisy", "corner", 0.32, "star-hexagram", 1),
+    ("eight", "edge", 0.64, "3-loop-line", 1),
+])
+def test_stability_limits(state, load, kn, final, snaps):
+    t = transition(state, load, kn)
+    assert t.status == "ok", t.message
+    assert t.final_state == final and len(t.snaps) == snaps
+    if snaps:
+        assert t.branch_check["ok"], t.branch_check
+
+
+def test_star_corner_078_folds_near_quarter_pi():
+    """Paper: at the upper stability limit the rod model snaps at T ~ pi/4 and the
+    continuation returns to T = 0."""
+    t = transition("star", "corner", 0.78, snaps=False)
+    assert t.connected.status == "returned"
+    assert t.folds[0] == pytest.approx(math.pi / 4, abs=0.1 * math.pi)
+
+
+def test_snap_machinery_changes_nothing_without_folds():
+    a = transition("star", "corner", 1 / 3, snaps=True)
+    b = transition("star", "corner", 1 / 3, snaps=False)
+    assert not a.folds and not a.snaps and not a.released
+    assert a.history[0] is a.connected
+    assert a.final_state == b.final_state == "3-loop-line"
+    assert a.energy_final == b.energy_final and a.barrier == b.barrier
+
+
+@pytest.mark.parametrize("load", ["corner", "edge"])
+def test_stress_free_line_folds_into_8_with_edge_contact(load):
+    """Paper: for the stress-free 3-loop line the edges of the 3-loop 8 contact in the middle."""
+    t = transition("line", load, 0.0)
+    assert t.final_state == "3-loop-8" and t.edge_contact is True
+    assert t.features.lobe_gap < t.model.ring.thickness
+
+
+def test_line_contact_depends_on_the_sign_of_kn():
+    pos, neg = transition("line", "corner", 0.3), transition("line", "corner", -0.3)
+    assert pos.final_state == neg.final_state == "3-loop-8"
+    assert pos.edge_contact is True and neg.edge_contact is False
+    assert neg.features.lobe_gap > 2 * neg.model.ring.thickness
+    # the two 8s store the same energy (U ~ (c - kn)^2 with c -> -c, kn -> -kn)
+    assert pos.energy_final == pytest.approx(neg.energy_final, rel=1e-8)
