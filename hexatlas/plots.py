@@ -159,7 +159,7 @@ def plot_phase_map(df, paths: list, points_dir=None, ring=None, title=None):
         sub = df[df.state == state]
         loads = list(dict.fromkeys(sub.load))
         kns = np.sort(sub.kn.unique())
-        step = float(np.min(np.diff(kns))) if len(kns) > 1 else 0.01
+        step = float(np.median(np.diff(kns))) if len(kns) > 1 else 0.01
         lo, hi = kns.min() - step / 2, kns.max() + step / 2
         span = hi - lo
         left = lo - 0.16 * span
@@ -171,7 +171,7 @@ def plot_phase_map(df, paths: list, points_dir=None, ring=None, title=None):
             for _, r in pts.iterrows():
                 c = outcome_color(r.final_state, _norm_contact(r.edge_contact))
                 hatch = "////" if (r.snaps or 0) > 0 else None
-                ax.add_patch(matplotlib.patches.Rectangle((r.kn - step / 2, y - 0.22), step, 0.44,
+                ax.add_patch(matplotlib.patches.Rectangle((r.kn - 0.51 * step, y - 0.22), 1.02 * step, 0.44,
                                                           facecolor=c, edgecolor="white" if hatch else c,
                                                           hatch=hatch, lw=0.0))
                 lab = outcome_label(r.final_state, _norm_contact(r.edge_contact))
