@@ -16,10 +16,18 @@ test: $(STAMP)
 	$(PYTHON) -m pytest -q
 
 atlas: $(STAMP)
-	hexatlas atlas --jobs $(JOBS)
+	$(PYTHON) -m hexatlas atlas --jobs $(JOBS)
 
 figures: $(STAMP)
-	hexatlas figures atlas_specs/figures.toml --out outputs/figures
+	$(PYTHON) -m hexatlas figures atlas_specs/figures.toml --out outputs/figures
+
+# Work-precision benchmark against AUTO-07p (bifpy) and scipy (benchmarks/README.md).
+bench: $(STAMP)
+	@start=$$(date +%s); \
+	apt-get install -y gfortran make || (apt-get update && apt-get install -y gfortran make); \
+	$(PIP) install -q bifpy scipy matplotlib && \
+	$(PYTHON) benchmarks/run_bench.py && \
+	echo "make bench wall time (installs included): $$(( $$(date +%s) - start )) s" | tee -a benchmarks/results/summary.md
 
 clean:
 	rm -rf $(STAMP) build *.egg-info .pytest_cache
