@@ -1,0 +1,4 @@
+"""`python -m hexatlas` is the `hexatlas` command."""
+from .cli import main
+
+main()
