@@ -37,9 +37,9 @@ def draw_ring(ax, P, view="top", color="k", loaded=None, lw=1.2):
         ax.plot(Q[:, 2], Q[:, 1], Q[:, 0], color=color, lw=lw)
         if loaded is not None:
             ax.plot(loaded[:, 2], loaded[:, 1], loaded[:, 0], "o", color="#1f5fbf", ms=4)
-        r = np.max(np.abs(Q)) * 1.05
+        r = np.max(np.abs(Q)) * 1.02
         ax.set_xlim(-r, r); ax.set_ylim(-r, r); ax.set_zlim(-r, r)
-        ax.set_box_aspect((1, 1, 1))
+        ax.set_box_aspect((1, 1, 1), zoom=1.45)
         ax.view_init(elev=25, azim=-60)
     ax.set_axis_off()
 
@@ -52,8 +52,8 @@ def _loaded_points(t, point):
 
 def plot_run(t, path: Path):
     """M-T and U-T curves with events marked, and the ring at T = 0, at M = 0 and at the end."""
-    hist = t.path_frame("history")
-    conn = t.path_frame("connected")
+    hist = t.dense_frame("history")
+    conn = t.dense_frame("connected")
     fig = plt.figure(figsize=(12, 7.5), constrained_layout=True)
     gs = fig.add_gridspec(3, 3, height_ratios=[1.1, 1, 1])
     axM = fig.add_subplot(gs[0, 0:2]) if False else fig.add_subplot(gs[0, :2])

@@ -104,8 +104,28 @@ def land(problem, dq: DiscreteQuarter, start: PathPoint, nudge: PathPoint, offse
         if t[-1] < 0:
             t = -t
         pt.tangent = t
+        if not _exists_back_to(problem, pt, start.T, opts):
+            # the landed branch was born between the fold and T1: the offset skipped a fold
+            reason = f"the landing branch does not reach back to T = {start.T:.6g}"
+            if offset / 3.0 < MIN_OFFSET:
+                break
+            offset /= 3.0
+            continue
         return Landing(pt, start.T, T1, start.U, pt.U, rel.iterations, lam, offset)
     raise SnapError(reason)
+
+
+#: smallest T offset past a fold used for landing (below it the escape is too slow)
+MIN_OFFSET = 1e-3
+
+
+def _exists_back_to(problem, pt, T_from, opts) -> bool:
+    """Whether the branch through pt continues back to T_from without a fold."""
+    from .continuation import continue_path
+    back = ContinuationOptions(**{**opts.__dict__, "stop_on_fold": False, "T_end": 10.0,
+                                  "step_initial": min(opts.step_initial, 0.5 * (pt.T - T_from) + 1e-9)})
+    raw = continue_path(problem, pt.x, back, direction=-pt.tangent, T_min=T_from)
+    return raw.status == "returned" and not any(e.kind == "fold" for e in raw.events)
 
 
 def release(problem, dq: DiscreteQuarter, end: PathPoint, opts: ContinuationOptions | None = None):

@@ -148,6 +148,37 @@ class Transition:
                 "k3_0" if self.model.left_prescribed else "g"]
         return pd.DataFrame(rows, columns=cols)
 
+    def dense_frame(self, which: str = "history", per_step: int = 8):
+        """The path with `per_step` cubic Hermite samples per continuation step (for plots):
+        theta, moment, energy along the arclength, from each point's tangent
+        (dT/ds = t_T, dM/ds = grad M . t, dU/ds = 2 M t_T since dU/dT = 2M)."""
+        import pandas as pd
+        paths = self.history if which == "history" else [self.connected]
+        u = np.linspace(0.0, 1.0, per_step + 1)[1:]
+        h00, h10 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u
+        h01, h11 = -2 * u**3 + 3 * u**2, u**3 - u**2
+        parts = []
+        for b, p in enumerate(paths):
+            P = p.points
+            if not P:
+                continue
+            rows = [(P[0].T, P[0].M, P[0].U, P[0].arclength)]
+            for A, B in zip(P[:-1], P[1:]):
+                h = B.arclength - A.arclength
+                ok = h > 0 and np.all(np.isfinite(A.tangent)) and np.all(np.isfinite(B.tangent))
+                vals = []
+                for ya, yb, da, db in ((A.T, B.T, A.tangent[-1], B.tangent[-1]),
+                                       (A.M, B.M, A.dM @ A.tangent, B.dM @ B.tangent),
+                                       (A.U, B.U, 2 * A.M * A.tangent[-1], 2 * B.M * B.tangent[-1])):
+                    vals.append(h00 * ya + h10 * h * da + h01 * yb + h11 * h * db if ok
+                                else ya + (yb - ya) * u)
+                s = A.arclength + h * u
+                rows.extend(zip(vals[0], vals[1], vals[2], s))
+            df = pd.DataFrame(rows, columns=["theta", "moment", "energy", "arclength"])
+            df["branch"] = b
+            parts.append(df)
+        return pd.concat(parts, ignore_index=True)
+
     def shape(self, point: PathPoint, n_out: int = 64) -> QuarterShape:
         return quarter_shape(self.problem, point.x, n_out)
 
