@@ -127,7 +127,8 @@ def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Featu
     # lobes: edges grouped by centroid (two groups -> a figure 8)
     gap = np.nan
     runs = _runs(is_edge)
-    if turning_number % 3 != 0 and loops == 1:     # no figure-8 shape: no lobes to measure
+    eight_like = any(abs(e.mean() - ep) < EDGE_TOL for name, ep, _, _ in PROTOTYPES if name.endswith("-8"))
+    if not eight_like:                               # no figure-8 shape: no lobes to measure
         runs = []
     cents = np.array([P[r].mean(axis=0) for r in runs])
     if len(runs) >= 2:

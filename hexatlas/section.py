@@ -9,11 +9,13 @@ with the torsion constant of a rectangle from Timoshenko's series summed to conv
 """
 from __future__ import annotations
 
+import functools
 import math
 
 __all__ = ["torsion_factor", "stiffness_ratios"]
 
 
+@functools.lru_cache(maxsize=256)
 def torsion_factor(h_over_t: float, rtol: float = 1e-16, max_terms: int = 10_000) -> float:
     """Timoshenko's torsion factor lambda of a rectangle, height h > thickness t.
 
@@ -33,6 +35,7 @@ def torsion_factor(h_over_t: float, rtol: float = 1e-16, max_terms: int = 10_000
     return 1.0 - (192.0 / math.pi**5) / h_over_t * total
 
 
+@functools.lru_cache(maxsize=256)
 def stiffness_ratios(h_over_t: float, poisson: float) -> tuple[float, float]:
     """Return (a, b) = (EI1/GJ, EI2/GJ) for a rectangle with E/G = 2(1 + nu).
 
