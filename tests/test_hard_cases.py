@@ -99,3 +99,23 @@ def test_line_contact_depends_on_the_sign_of_kn():
     assert neg.features.lobe_gap > 2 * neg.model.ring.thickness
     # the two 8s store the same energy (U ~ (c - kn)^2 with c -> -c, kn -> -kn)
     assert pos.energy_final == pytest.approx(neg.energy_final, rel=1e-8)
+
+
+def test_release_of_a_loaded_ring_falls_into_the_unloaded_state():
+    """Released at T = 0.92 pi (M < 0 there, past the saddle), the stress-free star under
+    corner bend turns on by itself into the 3-loop line at T = pi (M = 0)."""
+    from hexatlas.continuation import correct_at
+    from hexatlas.relax import DiscreteQuarter
+    from hexatlas.snaps import release, stability_eigenvalue
+    t = transition("star", "corner", 1 / 3)
+    pts = t.connected.points
+    i = next(i for i, P in enumerate(pts) if P.T > 0.92 * math.pi)
+    A, B = pts[i - 1], pts[i]
+    w = (0.92 * math.pi - A.T) / (B.T - A.T)
+    start, _ = correct_at(t.problem, A.x + w * (B.x - A.x))
+    assert start.M < -0.5
+    end, lam, iters = release(t.problem, DiscreteQuarter(t.model, 48), start)
+    assert abs(end.M) < 1e-9 and lam > 0
+    assert end.T == pytest.approx(math.pi, abs=1e-6)
+    assert end.U == pytest.approx(t.energy_final, rel=1e-8)
+    assert stability_eigenvalue(t.problem, end.x, free_T=True) > 0
