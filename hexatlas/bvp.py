@@ -166,6 +166,84 @@ def evaluate_reduced(x, prescribed, left_sign, loops, U0, xi, k0, nsteps, a, b, 
 
 
 @njit(cache=True)
+def newton_reduced(x0, cvec, cval, use_M, tol, max_iter, contraction, prescribed, left_sign,
+                   loops, U0, xi, k0, nsteps, a, b, Mn, RA, RB):
+    """Newton on [H(x); c(x)] = 0 for the reduced problem, compiled.  c(x) = cvec . x - cval,
+    or M(x) when use_M.  Returns (status, x, H, J, M, dM, U, iterations, evaluations) with
+    status 0 converged, 1 singular, 2 not finite, 3 stopped contracting, 4 too many iterations."""
+    x = x0.copy()
+    dx_prev = np.inf
+    evals = 0
+    A = np.empty((4, 4))
+    r = np.empty(4)
+    H, J, M, dM, U = evaluate_reduced(x, prescribed, left_sign, loops, U0, xi, k0, nsteps, a, b, Mn, RA, RB)
+    evals += 1
+    for it in range(1, max_iter + 1):
+        for i in range(3):
+            r[i] = -H[i]
+            for j in range(4):
+                A[i, j] = J[i, j]
+        if use_M:
+            r[3] = -M
+            for j in range(4):
+                A[3, j] = dM[j]
+        else:
+            c = -cval
+            for j in range(4):
+                c += cvec[j] * x[j]
+                A[3, j] = cvec[j]
+            r[3] = -c
+        dx, ok = _solve_flag(A, r)
+        if not ok:
+            return 1, x, H, J, M, dM, U, it, evals
+        nd = 0.0
+        for j in range(4):
+            x[j] += dx[j]
+            nd = max(nd, abs(dx[j]))
+        if not np.isfinite(nd):
+            return 2, x, H, J, M, dM, U, it, evals
+        H, J, M, dM, U = evaluate_reduced(x, prescribed, left_sign, loops, U0, xi, k0, nsteps, a, b, Mn, RA, RB)
+        evals += 1
+        if nd < tol:
+            return 0, x, H, J, M, dM, U, it, evals
+        if it >= 2 and nd > contraction * dx_prev and nd > 1e3 * tol:
+            return 3, x, H, J, M, dM, U, it, evals
+        dx_prev = nd
+    return 4, x, H, J, M, dM, U, max_iter, evals
+
+
+@njit(cache=True)
+def _solve_flag(A, b):
+    n = b.shape[0]
+    M = A.copy()
+    x = b.copy()
+    for k in range(n):
+        p = k
+        big = abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > big:
+                big = abs(M[i, k])
+                p = i
+        if big == 0.0:
+            return x, False
+        if p != k:
+            for j in range(n):
+                M[k, j], M[p, j] = M[p, j], M[k, j]
+            x[k], x[p] = x[p], x[k]
+        for i in range(k + 1, n):
+            f = M[i, k] / M[k, k]
+            for j in range(k, n):
+                M[i, j] -= f * M[k, j]
+            x[i] -= f * x[k]
+    for k in range(n - 1, -1, -1):
+        acc = x[k]
+        for j in range(k + 1, n):
+            acc -= M[k, j] * x[j]
+        x[k] = acc / M[k, k]
+    return x, True
+
+
+@njit(cache=True)
 def solve_small(A, b):
     """Gaussian elimination with partial pivoting for a small dense system."""
     n = b.shape[0]
@@ -388,6 +466,13 @@ class ReducedShooting:
         m = self.model
         return evaluate_reduced(np.asarray(x, dtype=float), m.left_prescribed, self.left_sign,
                                 float(m.loops), self._U0, *self._args)
+
+    def newton(self, x0, cvec, cval, use_M, tol, max_iter, contraction):
+        """Compiled Newton corrector (see newton_reduced)."""
+        m = self.model
+        return newton_reduced(np.asarray(x0, dtype=float), cvec, float(cval), use_M, tol, max_iter,
+                              contraction, m.left_prescribed, self.left_sign, float(m.loops),
+                              self._U0, *self._args)
 
     def end_state(self, x):
         y0, S0 = self.initial_state(x)

@@ -154,8 +154,57 @@ class _Counter:
         return self.problem.evaluate(x)
 
 
+class Linear:
+    """The constraint c(x) = a . x - b (a hyperplane, or a fixed T)."""
+
+    __slots__ = ("a", "b")
+
+    def __init__(self, a, b):
+        self.a = np.ascontiguousarray(a, dtype=float)
+        self.b = float(b)
+
+    def __call__(self, x, M, dM):
+        return float(self.a @ x - self.b), self.a
+
+
+class _MomentZero:
+    """The constraint M(x) = 0."""
+
+    def __call__(self, x, M, dM):
+        return M, dM
+
+
+MOMENT_ZERO = _MomentZero()
+_NEWTON_STATUS = {1: "singular Newton matrix", 2: "Newton update is not finite",
+                  3: "Newton iteration stopped contracting"}
+
+
+def _fixed_T(x, T):
+    e = np.zeros(len(x))
+    e[-1] = 1.0
+    return Linear(e, T)
+
+
+def _hyperplane(t, xp):
+    return Linear(t, float(t @ xp))
+
+
 def _newton(f, x, constraint, opts, contraction=0.5):
-    """Newton on [H(x); c(x)] = 0 with c given as (value, gradient) by constraint(x)."""
+    """Newton on [H(x); c(x)] = 0 with c given as (value, gradient) by constraint(x).
+
+    Linear constraints and M = 0 go to the problem's compiled corrector when it has one."""
+    fast = getattr(f.problem, "newton", None)
+    if fast is not None and (isinstance(constraint, Linear) or constraint is MOMENT_ZERO):
+        lin = isinstance(constraint, Linear)
+        cvec = constraint.a if lin else np.zeros(len(x))
+        cval = constraint.b if lin else 0.0
+        st, x, H, J, M, dM, U, it, ev = fast(x, cvec, cval, not lin, opts.newton_tol,
+                                             opts.newton_max_iter, contraction)
+        f.iterations += it
+        f.evaluations += ev
+        if st == 0:
+            return x, H, J, M, dM, U, it
+        raise ConvergenceError(_NEWTON_STATUS.get(st, f"Newton did not converge in {opts.newton_max_iter} iterations"))
     dx_prev = math.inf
     for it in range(1, opts.newton_max_iter + 1):
         H, J, M, dM, U = f(x)
@@ -189,11 +238,8 @@ def correct_at(problem, x_guess, opts=None, fix_T=True):
     """Solve H(x) = 0 with T fixed at x_guess[-1]; return (PathPoint without tangent, J)."""
     opts = opts or ContinuationOptions()
     f = _Counter(problem)
-    T = x_guess[-1]
-    e = np.zeros(len(x_guess))
-    e[-1] = 1.0
     x, H, J, M, dM, U, it = _newton(f, np.array(x_guess, float),
-                                    lambda x, M, dM: (x[-1] - T, e), opts)
+                                    _fixed_T(x_guess, x_guess[-1]), opts)
     return PathPoint(x, np.full(len(x), np.nan), M, dM, U, 0.0, it), J
 
 
@@ -213,7 +259,7 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
     d0 = eT if direction is None else np.asarray(direction, float)
     T0 = float(x0[-1])
     # first point: solve at fixed T
-    x, H, J, M, dM, U, it = _newton(f, np.array(x0, float), lambda x, M, dM: (x[-1] - T0, eT), opts)
+    x, H, J, M, dM, U, it = _newton(f, np.array(x0, float), _fixed_T(x0, T0), opts)
     t = _tangent(J, d0)
     if t @ d0 < 0:
         t = -t
@@ -226,7 +272,7 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
 
     def on_hyperplane(xa, ta, s):
         xp = xa + s * ta
-        return xp, (lambda x, M, dM: (float(ta @ (x - xp)), ta))
+        return xp, _hyperplane(ta, xp)
 
     while len(pts) <= opts.max_steps:
         A = pts[-1]
@@ -318,7 +364,7 @@ def _events_between(f, A, B, h, opts, T_min=0.0):
 def _point_on_step(f, A, s, opts, x_guess=None, constraint=None):
     xp = A.x + s * A.tangent
     if constraint is None:
-        constraint = lambda x, M, dM: (float(A.tangent @ (x - xp)), A.tangent)
+        constraint = _hyperplane(A.tangent, xp)
     x, H, J, M, dM, U, it = _newton(f, xp if x_guess is None else x_guess, constraint, opts)
     t = _tangent(J, A.tangent)
     return PathPoint(x, t, M, dM, U, A.arclength + float(np.linalg.norm(x - A.x)), it)
@@ -334,10 +380,9 @@ def _locate(f, A, B, h, g, kind, opts, T_min=0.0):
     try:
         if kind in ("end", "returned"):
             Tt = opts.T_end if kind == "end" else T_min
-            e = np.zeros(len(A.x)); e[-1] = 1.0
-            return _point_on_step(f, A, w * h, opts, guess, lambda x, M, dM: (x[-1] - Tt, e))
+            return _point_on_step(f, A, w * h, opts, guess, _fixed_T(A.x, Tt))
         if kind == "moment_zero":
-            return _point_on_step(f, A, w * h, opts, guess, lambda x, M, dM: (M, dM))
+            return _point_on_step(f, A, w * h, opts, guess, MOMENT_ZERO)
     except ConvergenceError:
         pass
     # Illinois on s in (0, h)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .continuation import ContinuationOptions, ConvergenceError, PathPoint, _Counter, _newton, \
+from .continuation import MOMENT_ZERO, ContinuationOptions, ConvergenceError, PathPoint, _Counter, _newton, \
     _tangent, correct_at
 from .relax import DiscreteQuarter, left_unknowns, sample_elements
 
@@ -144,7 +144,7 @@ def release(problem, dq: DiscreteQuarter, end: PathPoint, opts: ContinuationOpti
     x0 = np.concatenate([left_unknowns(dq, kz, gz, m.left_prescribed), [Tz]])
     f = _Counter(problem)
     try:
-        x, H, J, M, dM, U, it = _newton(f, x0, lambda x, M, dM: (M, dM), opts)
+        x, H, J, M, dM, U, it = _newton(f, x0, MOMENT_ZERO, opts)
     except ConvergenceError as exc:
         raise SnapError(f"Newton polish of the released state failed ({exc})") from None
     lam = stability_eigenvalue(problem, x, True)

@@ -21,7 +21,7 @@ import numpy as np
 
 from .bvp import RK_ORDER, ReducedShooting, steps_for_tolerance
 from .classify import Features, classify_features, shape_features
-from .continuation import (ContinuationOptions, ConvergenceError, Event, PathPoint, RawPath,
+from .continuation import (MOMENT_ZERO, ContinuationOptions, ConvergenceError, Event, PathPoint, RawPath,
                            _Counter, _newton, _point_on_step, continue_path, correct_at)
 from .relax import DiscreteQuarter
 from .shapes import QuarterShape, quarter_shape, ring_centreline
@@ -253,7 +253,7 @@ def _estimate_errors(t: Transition, opts, final_only: bool = False) -> dict:
     f = _Counter(fine)
     try:
         if zero is not None:
-            x, H, J, M, dM, U, _ = _newton(f, zero.point.x, lambda x, M, dM: (M, dM), opts)
+            x, H, J, M, dM, U, _ = _newton(f, zero.point.x, MOMENT_ZERO, opts)
             out["barrier"] = abs((U - t.energy_initial) - t.barrier)
             out["theta_moment_zero"] = abs(x[-1] - zero.point.T)
         if mx is not None:
@@ -261,7 +261,7 @@ def _estimate_errors(t: Transition, opts, final_only: bool = False) -> dict:
             out["moment_max"] = abs(P.M - mx.point.M)
         if t.final is not None:
             if t.released:
-                x, H, J, M, dM, U, _ = _newton(f, t.final.x, lambda x, M, dM: (M, dM), opts)
+                x, H, J, M, dM, U, _ = _newton(f, t.final.x, MOMENT_ZERO, opts)
                 out["energy_final"] = abs(U - t.final.U)
             else:
                 P, _ = correct_at(fine, t.final.x, opts)
