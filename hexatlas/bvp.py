@@ -198,12 +198,14 @@ def newton_reduced(x0, cvec, cval, use_M, tol, max_iter, contraction, prescribed
             return 1, x, H, J, M, dM, U, it, evals
         nd = 0.0
         for j in range(4):
+            if not np.isfinite(dx[j]):
+                return 2, x, H, J, M, dM, U, it, evals
             x[j] += dx[j]
             nd = max(nd, abs(dx[j]))
-        if not np.isfinite(nd):
-            return 2, x, H, J, M, dM, U, it, evals
         H, J, M, dM, U = evaluate_reduced(x, prescribed, left_sign, loops, U0, xi, k0, nsteps, a, b, Mn, RA, RB)
         evals += 1
+        if not (np.isfinite(M) and np.isfinite(U)):
+            return 2, x, H, J, M, dM, U, it, evals
         if nd < tol:
             return 0, x, H, J, M, dM, U, it, evals
         if it >= 2 and nd > contraction * dx_prev and nd > 1e3 * tol:
