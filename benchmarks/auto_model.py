@@ -41,6 +41,17 @@ import numpy as np
 BUILD = pathlib.Path(__file__).resolve().parent / "build" / "auto"
 
 I_T, I_U, I_M = 1, 2, 3          # 1-based AUTO parameter indices
+#: Events: AUTO locates one special point per step, and a second event in the same step
+#: is lost (seen here: the stop at T = pi + 0.05 swallowed M = 0 at T = pi).  At T = pi
+#: these paths are unloaded (M = 0), so a user function T - pi would vanish together with
+#: M there; U(pi) is therefore read at the located M = 0 point with |T - pi| < PI_MATCH,
+#: and the run stops well past pi (T = pi + 0.7) so that the stop has a step of its own.
+PI_MATCH = 1e-7
+UZR = {I_M: 0.0}
+UZSTOP = {I_T: math.pi + 0.7}
+#: arclength weights of the parameters M and U (large on the 3-loop states), so that
+#: the steps follow T and the solution
+THL = {I_M: 0.01, I_U: 0.01}
 
 
 def make_callbacks(model):
@@ -113,7 +124,7 @@ def make_callbacks(model):
     return func, stpnt, bcnd, icnd, 7 * m
 
 
-def settings_for(model, ntst, ncol=4, eps=1e-10, epss=1e-10, dsmax=1.0, nmx=2000):
+def settings_for(model, ntst, ncol=4, eps=1e-10, epss=1e-10, dsmax=0.2, nmx=400):
     ndim = 7 * len(model.xi)
     return dict(ips=4, ndim=ndim, npar=3, nbc=ndim + 1, nint=1, nmx=nmx, npr=0,
                 ntst=ntst, ncol=ncol, iad=3, ilp=1, isp=0, iads=1, itmx=9, itnw=7, nwtn=3,
@@ -164,8 +175,7 @@ def run_auto(model, ntst, ncol=4, keep=True, **kw):
             t0 = time.perf_counter()
             res = auto.run(func, stpnt, st, icu=[I_M, I_T, I_U], bcnd=bcnd, icnd=icnd,
                            jac=auto.AUTO_JACOBIAN, bcnd_jac=auto.AUTO_JACOBIAN,
-                           icnd_jac=auto.AUTO_JACOBIAN, uzr={I_M: 0.0, I_T: math.pi},
-                           uzstop={I_T: math.pi + 0.05}, transpile=True, keep_output=keep)
+                           icnd_jac=auto.AUTO_JACOBIAN, uzr=UZR, uzstop=UZSTOP, thl=THL, transpile=True, keep_output=keep)
             total = time.perf_counter() - t0
     finally:
         tempfile.tempdir = old
@@ -174,6 +184,22 @@ def run_auto(model, ntst, ncol=4, keep=True, **kw):
     info = dict(total=total, exe=exe, build=total - exe - 0.0,
                 dir=getattr(res, "output_directory", None))
     return res, info
+
+
+def run_auto_checked(model, ntst, dsmax=(0.2, 0.05)):
+    """run_auto, repeated with a smaller DSMAX while an event was lost (two special
+    points in one step: AUTO then locates only one).  The times of all tries add up."""
+    tries = []
+    for d in dsmax:
+        res, info = run_auto(model, ntst, dsmax=d)
+        q = quantities(res, model)
+        tries.append((d, info))
+        if not q["missed"]:
+            break
+    info = dict(exe=sum(i["exe"] for _, i in tries), build=sum(i["build"] for _, i in tries),
+                dir=tries[-1][1]["dir"], dsmax=[d for d, _ in tries],
+                exe_last=tries[-1][1]["exe"])
+    return res, q, info
 
 
 def rerun_executable(outdir):
@@ -215,6 +241,10 @@ def quantities(res, model):
     minus U(0); U(pi): the end point at T = pi (UZSTOP)."""
     pts = branch_points(res)
     U0 = pts[0][1]
+    # the connected path up to its first point at T = pi (AUTO runs on to pi + 0.05)
+    iend = next((i for i, p in enumerate(pts) if "USER" in p[3] and abs(p[0] - math.pi) < PI_MATCH), None)
+    if iend is not None:
+        pts = pts[:iend + 1]
     # index order along the branch
     lps = [(i, p) for i, p in enumerate(pts) if "FOLD" in p[3] or "LIMIT" in p[3]]
     uzs = [(i, p) for i, p in enumerate(pts) if "USER" in p[3]]
@@ -222,19 +252,25 @@ def quantities(res, model):
     for i, p in lps:
         if p[2] <= 0:
             continue
-        z = next(((j, q) for j, q in uzs if j > i and abs(q[0] - math.pi) > 1e-9), None)
+        z = next(((j, q) for j, q in uzs if j > i and q[0] < math.pi - PI_MATCH), None)
         if z is not None and (mx is None or p[2] > mx[1][2]):
             mx = (i, p)
     if mx is None and lps:
         mx = max(lps, key=lambda ip: ip[1][2])
     zero = None
     if mx is not None:
-        zero = next(((j, q) for j, q in uzs if j > mx[0] and abs(q[0] - math.pi) > 1e-9), None)
+        zero = next(((j, q) for j, q in uzs if j > mx[0] and q[0] < math.pi - PI_MATCH), None)
     # the point at T = pi: located by UZR on T, or by UZR on M when M = 0 there too
-    ends = [p for p in pts if "USER" in p[3] and abs(p[0] - math.pi) < 1e-8]
     last = pts[-1]
-    reached = bool(ends)
-    return dict(barrier=None if zero is None else zero[1][1] - U0,
+    reached = iend is not None
+    ends = [last]
+    # AUTO locates one special point per step: check that none was lost in between
+    missed = mx is None or zero is None or not reached
+    if not missed:
+        seg = pts[:zero[0]]
+        missed = (max(p[2] for p in seg) > mx[1][2] + 1e-9 * abs(mx[1][2])
+                  or any(p[2] <= 0 for p in pts[mx[0]:zero[0]]))
+    return dict(missed=missed, barrier=None if zero is None else zero[1][1] - U0,
                 energy_pi=ends[0][1] if reached else None,
                 theta_moment_zero=None if zero is None else zero[1][0],
                 moment_max=None if mx is None else mx[1][2],

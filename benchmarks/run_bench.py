@@ -41,10 +41,10 @@ if os.environ.get("BENCH_PATHS"):                      # e.g. BENCH_PATHS=5,6 fo
     PATHS = [PATHS[int(i)] for i in os.environ["BENCH_PATHS"].split(",")]
     RESULTS = HERE / "build" / "results-partial"
 QUICK = os.environ.get("BENCH_QUICK", "") not in ("", "0")
-HEX_TOLS = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11]
-HEX_REPS = 5
+HEX_TOLS = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12]
+HEX_REPS = 3
 AUTO_NTST = [5, 10, 20] if QUICK else [5, 10, 20, 40, 80]
-AUTO_REP2_MAX_NTST = 20
+AUTO_REP2_MAX_NTST = 10
 SCIPY_TOLS = [1e-3, 1e-4, 1e-5] if QUICK else [1e-3, 1e-4, 1e-5, 1e-6]
 SCIPY_REP2_MIN_TOL = 1e-5
 FIELDS = ["method", "path", "setting", "seconds", "compile_seconds", "err_barrier",
@@ -59,13 +59,19 @@ def errors(q, ref):
     return {f"err_{k}": rel_err(q.get(k), ref[k]) for k in QUANTITIES}
 
 
-def jit_compile_seconds():
-    """First call minus second call of the same transition in a fresh process."""
+def jit_compile_seconds(cold=False):
+    """First call minus second call of the same transition in a fresh process
+    (cold: with an empty numba cache directory, i.e. compiling from scratch)."""
     code = ("import time, hexatlas\n"
             "t0 = time.perf_counter(); hexatlas.transition('star', 'corner', 1/3, tol=1e-6)\n"
             "t1 = time.perf_counter(); hexatlas.transition('star', 'corner', 1/3, tol=1e-6)\n"
             "t2 = time.perf_counter(); print((t1 - t0) - (t2 - t1))\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    env = dict(os.environ)
+    if cold:
+        import tempfile
+        env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="numba-cold-", dir=HERE / "build")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env=env)
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -104,10 +110,12 @@ def bench_auto(refs, rows, extra):
         model = quarter_model(*p)
         for ntst in AUTO_NTST:
             try:
-                res, info = am.run_auto(model, ntst)
-                q = am.quantities(res, model)
-                t2 = am.rerun_executable(info["dir"]) if ntst <= AUTO_REP2_MAX_NTST else math.nan
-                note = f"steps={q['steps']} reached_pi={q['reached_pi']}"
+                res, q, info = am.run_auto_checked(model, ntst)
+                # repetition 2: the successful executable again (plus the failed tries' time)
+                t2 = (am.rerun_executable(info["dir"]) + info["exe"] - info["exe_last"]
+                      if ntst <= AUTO_REP2_MAX_NTST else math.nan)
+                note = (f"steps={q['steps']} reached_pi={q['reached_pi']} dsmax={info['dsmax']}"
+                        + (" EVENT MISSED" if q["missed"] else ""))
                 sec, build = info["exe"], info["build"]
                 extra.setdefault(path_name(p), {})[f"auto_ntst{ntst}"] = {k: q[k] for k in QUANTITIES}
             except Exception as exc:
@@ -129,7 +137,7 @@ def bench_scipy(refs, rows):
             q = sm.run_scipy(model, tol)
             sec = time.perf_counter() - t0
             t2 = math.nan
-            if tol >= SCIPY_REP2_MIN_TOL:
+            if tol >= SCIPY_REP2_MIN_TOL and q["status"] == "reached_pi":
                 t0 = time.perf_counter()
                 sm.run_scipy(model, tol)
                 t2 = time.perf_counter() - t0
@@ -171,10 +179,11 @@ def write_outputs(rows, refs, extra, meta):
              f"(hexatlas: median of {HEX_REPS} after warm-up; AUTO: the native executable, "
              f"compile excluded; scipy: one continuation).", "",
              f"hexatlas JIT (first call in a fresh process, numba on-disk cache as installed): "
-             f"{meta['jit']:.2f} s. AUTO build (sympy tracing + gfortran + link) per run: "
+             f"{meta['jit']:.2f} s; with an empty cache (compiling from scratch): "
+             f"{meta['jit_cold']:.1f} s. AUTO build (sympy tracing + gfortran + link, and bifpy's parsing) per run: "
              f"{meta['auto_build']:.2f} s (median).", ""]
     methods = ["hexatlas", "hexatlas-bare", "AUTO-07p", "scipy"]
-    for thr in (1e-6, 1e-9):
+    for thr in (1e-6, 1e-8, 1e-9):
         lines += [f"## Time per path at barrier error <= {thr:g} (cheapest setting meeting it)", "",
                   "| path | hexatlas | hexatlas (snaps=False, no estimate) | AUTO-07p | scipy | "
                   "speed-up vs AUTO | speed-up vs scipy | speed-up (bare) vs AUTO |",
@@ -269,7 +278,9 @@ def main():
     t_start = time.perf_counter()
     meta = dict(date=time.strftime("%Y-%m-%d %H:%M"), cores=os.cpu_count())
     log("JIT compile time in a fresh process")
+    (HERE / "build").mkdir(exist_ok=True)
     meta["jit"] = jit_compile_seconds()
+    meta["jit_cold"] = jit_compile_seconds(cold=True)
     log("references")
     refs = {}
     for p in PATHS:
