@@ -206,9 +206,12 @@ def newton_reduced(x0, cvec, cval, use_M, tol, max_iter, contraction, prescribed
         evals += 1
         if not (np.isfinite(M) and np.isfinite(U)):
             return 2, x, H, J, M, dM, U, it, evals
-        if nd < tol:
+        scale = 1.0
+        for j in range(4):
+            scale = max(scale, abs(x[j]))
+        if nd < tol * scale:
             return 0, x, H, J, M, dM, U, it, evals
-        if it >= 2 and nd > contraction * dx_prev and nd > 1e3 * tol:
+        if it >= 2 and nd > contraction * dx_prev and nd > 1e3 * tol * scale:
             return 3, x, H, J, M, dM, U, it, evals
         dx_prev = nd
     return 4, x, H, J, M, dM, U, max_iter, evals

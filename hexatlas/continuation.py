@@ -37,7 +37,8 @@ class ContinuationOptions:
     step_min : smallest step before the path is declared unresolved (1e-7)
     step_max : largest step (0.6)
     max_steps : largest number of accepted steps (5000)
-    newton_tol : Newton stops when the update's max-norm falls below this (1e-11)
+    newton_tol : Newton stops when the update's max-norm falls below this times
+        max(1, max|x|) (1e-11)
     newton_max_iter : Newton iterations per correction (10)
     max_turn : largest angle (rad) between consecutive tangents (0.35)
     target_turn : step control aims at this tangent turn per step (0.12)
@@ -225,10 +226,11 @@ def _newton(f, x, constraint, opts, contraction=0.5):
         f.iterations += 1
         if not math.isfinite(nd):
             raise ConvergenceError("Newton update is not finite")
-        if nd < opts.newton_tol:
+        scale = max(1.0, float(np.max(np.abs(x))))
+        if nd < opts.newton_tol * scale:
             H, J, M, dM, U = f(x)
             return x, H, J, M, dM, U, it
-        if it >= 2 and nd > contraction * dx_prev and nd > 1e3 * opts.newton_tol:
+        if it >= 2 and nd > contraction * dx_prev and nd > 1e3 * opts.newton_tol * scale:
             raise ConvergenceError("Newton iteration stopped contracting")
         dx_prev = nd
     raise ConvergenceError(f"Newton did not converge in {opts.newton_max_iter} iterations")

@@ -119,3 +119,12 @@ def test_release_of_a_loaded_ring_falls_into_the_unloaded_state():
     assert end.T == pytest.approx(math.pi, abs=1e-6)
     assert end.U == pytest.approx(t.energy_final, rel=1e-8)
     assert stability_eigenvalue(t.problem, end.x, free_T=True) > 0
+
+
+@pytest.mark.parametrize("tol", [1e-11, 1e-12])
+def test_tight_tolerance_with_a_corner_at_the_free_end(tol):
+    """Edge bend puts a corner (k1 ~ 32) at the free end: Newton's stopping test is relative
+    to the unknowns' size, so a tight tolerance still converges."""
+    t = transition("line", "edge", 0.0, tol=tol)
+    assert t.status == "ok", t.message
+    assert t.final_state == "3-loop-8" and t.relative_error() <= tol
