@@ -21,7 +21,26 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.integrate._ivp import dop853_coefficients as _dop
+
+
+def _load_dop853():
+    """scipy's Dormand-Prince 8(5,3) tableau, read from its module file directly (importing
+    it through scipy.integrate would load all of scipy.integrate, ~0.4 s of start-up)."""
+    import importlib.util
+    import os
+    spec = importlib.util.find_spec("scipy")
+    path = os.path.join(os.path.dirname(spec.origin), "integrate", "_ivp", "dop853_coefficients.py")
+    try:
+        mspec = importlib.util.spec_from_file_location("_hexatlas_dop853", path)
+        mod = importlib.util.module_from_spec(mspec)
+        mspec.loader.exec_module(mod)
+        return mod
+    except (FileNotFoundError, AttributeError):      # pragma: no cover - other layouts
+        from scipy.integrate._ivp import dop853_coefficients
+        return dop853_coefficients
+
+
+_dop = _load_dop853()
 
 from .rod import PI, TWO_PI, energy_density, jac13, rhs7, rhs13
 
