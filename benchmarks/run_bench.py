@@ -173,7 +173,7 @@ def write_outputs(rows, refs, extra, meta):
         {path_name(p): refs[p] for p in PATHS} | {"_auto": extra, "_meta": meta}, indent=1))
     plot(rows)
     lines = ["# Work-precision benchmark: hexatlas, AUTO-07p (bifpy), scipy solve_bvp", "",
-             f"Run on {meta['date']}, {meta['cores']} cores; `make bench` wall time: "
+             f"Run on {meta['date']}, {meta['cores']} cores, hexatlas at {meta['engine']}; `make bench` wall time: "
              f"see the end of this file. Errors: relative, against hexatlas's reference "
              f"(n = 32, Newton 1e-12, events 1e-13). Times: wall seconds, this run "
              f"(hexatlas: median of {HEX_REPS} after warm-up; AUTO: the native executable, "
@@ -277,6 +277,14 @@ def plot(rows):
 def main():
     t_start = time.perf_counter()
     meta = dict(date=time.strftime("%Y-%m-%d %H:%M"), cores=os.cpu_count())
+    try:  # which engine was measured (others change it concurrently)
+        rev = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, capture_output=True,
+                             text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "../hexatlas"], cwd=HERE,
+                               capture_output=True, text=True).stdout.strip()
+        meta["engine"] = rev + (" + uncommitted changes in hexatlas/" if dirty else "")
+    except OSError:
+        meta["engine"] = "unknown"
     log("JIT compile time in a fresh process")
     (HERE / "build").mkdir(exist_ok=True)
     meta["jit"] = jit_compile_seconds()
