@@ -224,7 +224,10 @@ class Transition:
 
 
 def _options(tol: float, **kw) -> ContinuationOptions:
-    return ContinuationOptions(newton_tol=min(1e-11, tol * 1e-3), event_tol=min(1e-12, tol * 1e-4), **kw)
+    """Newton and event tolerances below the requested one, floored above round-off (the
+    shooting map's condition number is ~1e2-1e3, so updates cannot shrink below ~1e-14)."""
+    return ContinuationOptions(newton_tol=min(1e-11, max(tol * 1e-3, 3e-14)),
+                               event_tol=min(1e-12, max(tol * 1e-4, 1e-14)), **kw)
 
 
 def _first_forward_fold(path: RawPath):
