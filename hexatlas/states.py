@@ -30,6 +30,11 @@ STRESS_FREE_KN = {"star": 1.0 / 3.0, "daisy": 2.0 / 3.0, "line": 0.0, "eight": 1
 #: the full names of the states, as model.md names final states
 STATE_NAMES = {"star": "star-hexagram", "daisy": "daisy-hexagram",
                "line": "3-loop-line", "eight": "3-loop-8"}
+#: a-priori resolution factor per state over bvp.steps_for_tolerance (calibrated on the star
+#: under corner bend): the median resolution the a-posteriori error estimate settled on
+#: over the paper atlas at tol 1e-8, divided by the star's.  Only a starting guess: the
+#: transition refines until its error estimates meet the tolerance.
+RESOLUTION_FACTOR = {"star": 1.0, "daisy": 1.5, "line": 1.8, "eight": 1.8}
 
 
 @dataclass(frozen=True)

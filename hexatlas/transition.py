@@ -26,7 +26,7 @@ from .continuation import (MOMENT_ZERO, ContinuationOptions, ConvergenceError, E
 from .relax import DiscreteQuarter
 from .shapes import QuarterShape, quarter_shape, ring_centreline
 from .snaps import Landing, SnapError, land, release
-from .states import QuarterModel, Ring, quarter_model
+from .states import RESOLUTION_FACTOR, QuarterModel, Ring, quarter_model
 
 __all__ = ["Transition", "transition", "DEFAULT_TOL"]
 
@@ -294,7 +294,7 @@ def transition(state: str, load: str, kn: float, ring: Ring | None = None, tol: 
     t0 = time.perf_counter()
     model = quarter_model(state, load, kn, ring)
     opts = _options(tol)
-    n = steps_for_tolerance(tol)
+    n = int(math.ceil(steps_for_tolerance(tol) * RESOLUTION_FACTOR[state]))
     for attempt in range(MAX_REFINEMENTS + 1):
         problem = ReducedShooting(model, n, left_sign)
         connected = continue_path(problem, problem.planar_start(), opts)
