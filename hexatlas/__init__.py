@@ -38,3 +38,16 @@ from .transition import Transition, transition  # noqa: E402
 __all__ = ["Ring", "quarter_model", "transition", "Transition", "stiffness_ratios",
            "torsion_factor", "STATES", "LOADS"]
 __version__ = "0.1.0"
+
+
+def engine_fingerprint() -> str:
+    """Version plus a hash of the engine's source: results cached on disk (sweep points,
+    figure paths) are keyed by it, so a changed engine recomputes them."""
+    import hashlib
+    from pathlib import Path
+    h = hashlib.sha256(__version__.encode())
+    here = Path(__file__).parent
+    for name in ("section", "states", "rod", "bvp", "continuation", "relax", "snaps",
+                 "shapes", "classify", "transition"):
+        h.update((here / f"{name}.py").read_bytes())
+    return f"{__version__}+{h.hexdigest()[:12]}"

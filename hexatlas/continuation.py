@@ -312,10 +312,9 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
             if kind in ("end", "returned"):
                 continue
             events.append(Event(kind, P, len(pts)))
-            if kind == "fold" and opts.stop_on_fold and P.tangent[-1] is not None:
-                if A.tangent[-1] > 0 >= B.tangent[-1]:
-                    stop = ("stopped_at_fold", "T turned back", P)
-                    break
+            if kind == "fold" and opts.stop_on_fold and A.tangent[-1] > 0 >= B.tangent[-1]:
+                stop = ("stopped_at_fold", "T turned back", P)
+                break
         if stop is not None:
             status, message, P = stop
             pts.append(P)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["write_run", "default_run_dir", "write_json"]
+__all__ = ["write_run", "write_path_files", "default_run_dir", "write_json", "shape_frame"]
 
 
 def default_run_dir(state: str, load: str, kn: float) -> Path:
@@ -52,18 +52,30 @@ def shape_frame(t, point) -> pd.DataFrame:
                          "loop": np.repeat(np.arange(t.model.loops), n)})
 
 
+def _atomic_csv(df: pd.DataFrame, path: Path):
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    df.to_csv(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def write_path_files(t, out: Path, shapes=("initial", "final", "saddle")):
+    """path.csv, connected_path.csv and the requested shape_<which>.csv, each atomically."""
+    out = Path(out)
+    _atomic_csv(t.path_frame("history"), out / "path.csv")
+    _atomic_csv(t.path_frame("connected"), out / "connected_path.csv")
+    _, zero = t._moment_events()
+    points = {"initial": t.connected.points[0], "final": t.final,
+              "saddle": None if zero is None else zero.point}
+    for which in shapes:
+        if points[which] is not None:
+            _atomic_csv(shape_frame(t, points[which]), out / f"shape_{which}.csv")
+
+
 def write_run(t, out: Path, plot: bool = True) -> dict:
     """Write the files of one run into `out`; returns the summary written."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    t.path_frame("history").to_csv(out / "path.csv", index=False, float_format="%.12g")
-    t.path_frame("connected").to_csv(out / "connected_path.csv", index=False, float_format="%.12g")
-    shape_frame(t, t.connected.points[0]).to_csv(out / "shape_initial.csv", index=False, float_format="%.9g")
-    if t.final is not None:
-        shape_frame(t, t.final).to_csv(out / "shape_final.csv", index=False, float_format="%.9g")
-    _, zero = t._moment_events()
-    if zero is not None:
-        shape_frame(t, zero.point).to_csv(out / "shape_saddle.csv", index=False, float_format="%.9g")
+    write_path_files(t, out)
     summary = t.summary()
     write_json(out / "summary.json", summary)
     if plot:

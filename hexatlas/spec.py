@@ -33,6 +33,17 @@ from .states import LOADS, STATES, Ring
 __all__ = ["SweepSpec", "StateRange", "SpecError", "load_spec", "Task"]
 
 
+def _ENGINE():
+    global _engine
+    if _engine is None:
+        from . import engine_fingerprint
+        _engine = engine_fingerprint()
+    return _engine
+
+
+_engine = None
+
+
 class SpecError(ValueError):
     """A spec file is invalid; the message names the file and key."""
 
@@ -53,9 +64,8 @@ class Task:
 
     def key(self) -> str:
         """Hash of everything the result depends on (and the engine version)."""
-        from . import __version__
         blob = json.dumps({"state": self.state, "load": self.load, "kn": round(self.kn, 12),
-                           "ring": self.ring.as_dict(), "tol": self.tol, "engine": __version__},
+                           "ring": self.ring.as_dict(), "tol": self.tol, "engine": _ENGINE()},
                           sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 

@@ -71,7 +71,7 @@ def run_point(task: Task, out: str | Path | None = None) -> dict:
 
     Never raises for a point the engine cannot finish: it is recorded as unresolved with
     the reason."""
-    from .output import shape_frame, write_json
+    from .output import write_json, write_path_files
     from .transition import transition
     t0 = time.perf_counter()
     t = None
@@ -89,10 +89,7 @@ def run_point(task: Task, out: str | Path | None = None) -> dict:
         d = point_dir(Path(out), task)
         d.mkdir(parents=True, exist_ok=True)
         if t is not None:
-            _atomic_text(d / "path.csv", t.path_frame("history").to_csv(index=False))
-            _atomic_text(d / "connected_path.csv", t.path_frame("connected").to_csv(index=False))
-            if t.final is not None:
-                _atomic_text(d / "shape_final.csv", shape_frame(t, t.final).to_csv(index=False))
+            write_path_files(t, d, shapes=("final",))
         write_json(d / "summary.json", s)          # last: marks the point finished
     return _row(task, s)
 

@@ -89,21 +89,14 @@ class Transition:
         return {"reached_end": "reached_pi"}.get(self.connected.status, self.connected.status)
 
     def _moment_events(self):
-        """(moment maximum event, first M = 0 after it) on the connected path."""
-        evs = [e for e in self.connected.events if e.kind in ("moment_max", "moment_zero")]
-        mx = None
-        for e in evs:
-            if e.kind == "moment_max" and (mx is None or e.point.M > mx.point.M):
-                # keep the largest maximum that precedes the first zero after it
-                mx_candidate = e
-                zero = next((z for z in evs if z.kind == "moment_zero"
-                             and z.point.arclength > e.point.arclength
-                             and z.point.T < math.pi - 1e-9), None)
-                if mx is None or zero is not None or mx_candidate.point.M > mx.point.M:
-                    mx = mx_candidate
-        if mx is None:
+        """(the maximum of M, the first M = 0 after it) on the connected path: the largest
+        local maximum (dM/ds = 0), and the first zero crossing after it short of the end."""
+        maxima = [e for e in self.connected.events if e.kind == "moment_max"]
+        if not maxima:
             return None, None
-        zero = next((z for z in evs if z.kind == "moment_zero" and z.point.arclength > mx.point.arclength
+        mx = max(maxima, key=lambda e: e.point.M)
+        zero = next((z for z in self.connected.events if z.kind == "moment_zero"
+                     and z.point.arclength > mx.point.arclength
                      and abs(z.point.T - math.pi) > 1e-9), None)
         return mx, zero
 
