@@ -203,3 +203,22 @@ def test_refine_brackets_a_boundary(serial, tmp_path):
     b = star.iloc[0]
     assert b.outcome_below == "3-loop-line" and b.outcome_above == "daisy-hexagram"
     assert b.kn_above - b.kn_below <= 0.01 and 0.35 <= b.kn_boundary <= 0.40
+
+
+def test_cli_atlas_with_a_spec_and_dask_scheduler(tmp_path):
+    """`atlas --spec` runs sweep + tables + phase map; `sweep --scheduler` runs the points
+    on a dask.distributed cluster on loopback and gives the same table."""
+    distributed = pytest.importorskip("distributed")
+    spec = _spec(tmp_path)
+    r = CliRunner().invoke(main, ["atlas", "--spec", str(spec), "--out", str(tmp_path / "a"), "--jobs", "1", "-q"])
+    assert r.exit_code == 0, r.output
+    for name in ("transitions.csv", "ranges.csv", "ranges.md", "phase_map.png", "phase_map.svg"):
+        assert (tmp_path / "a" / name).stat().st_size > 100
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  protocol="tcp", host="127.0.0.1", dashboard_address=None) as cluster:
+        r = CliRunner().invoke(main, ["sweep", str(spec), "--out", str(tmp_path / "d"), "-q",
+                                      "--no-tables", "--scheduler", cluster.scheduler_address])
+    assert r.exit_code == 0, r.output
+    a = pd.read_csv(tmp_path / "a" / "transitions.csv")
+    d = pd.read_csv(tmp_path / "d" / "transitions.csv")
+    pd.testing.assert_frame_equal(_table(a), _table(d))
