@@ -270,32 +270,9 @@ def _solve_flag(A, b):
 @njit(cache=True)
 def solve_small(A, b):
     """Gaussian elimination with partial pivoting for a small dense system."""
-    n = b.shape[0]
-    M = A.copy()
-    x = b.copy()
-    for k in range(n):
-        p = k
-        big = abs(M[k, k])
-        for i in range(k + 1, n):
-            if abs(M[i, k]) > big:
-                big = abs(M[i, k])
-                p = i
-        if big == 0.0:
-            raise ZeroDivisionError("singular matrix")
-        if p != k:
-            for j in range(n):
-                M[k, j], M[p, j] = M[p, j], M[k, j]
-            x[k], x[p] = x[p], x[k]
-        for i in range(k + 1, n):
-            f = M[i, k] / M[k, k]
-            for j in range(k, n):
-                M[i, j] -= f * M[k, j]
-            x[i] -= f * x[k]
-    for k in range(n - 1, -1, -1):
-        acc = x[k]
-        for j in range(k + 1, n):
-            acc -= M[k, j] * x[j]
-        x[k] = acc / M[k, k]
+    x, ok = _solve_flag(A, b)
+    if not ok:
+        raise ZeroDivisionError("singular matrix")
     return x
 
 
