@@ -284,7 +284,9 @@ def _register_extensions():
     """Commands defined in their own modules (figures, scenes, animations)."""
     try:
         from .cli_figures import register
-    except ImportError:
+    except ModuleNotFoundError as exc:          # only a missing module is tolerated
+        if exc.name != f"{__package__}.cli_figures":
+            raise
         return
     register(main)
 
