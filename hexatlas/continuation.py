@@ -15,7 +15,7 @@ gradient, and the energy U L/GJ.  The driver:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 
 import numpy as np
 

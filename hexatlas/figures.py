@@ -15,9 +15,7 @@ from __future__ import annotations
 
 import logging
 import math
-import shutil
 import time
-import tomllib
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -31,6 +29,7 @@ import pandas as pd  # noqa: E402
 
 from .plots import STATE_COLORS  # noqa: E402
 from .scene import SceneSpecError, _check_keys, _err, parse_number, parse_ring, parse_tol  # noqa: E402
+from .spec import read_toml  # noqa: E402
 from .states import LOADS, STATE_NAMES, STATES  # noqa: E402
 
 log = logging.getLogger("hexatlas.figures")
@@ -229,12 +228,7 @@ def load_figure_spec(path) -> dict:
     """Read and validate a figure spec; raises FigureSpecError (one line: file, key)."""
     path = Path(path)
     file = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise FigureSpecError(f"{file}: cannot read ({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FigureSpecError(f"{file}: TOML syntax error: {exc}") from None
+    data = read_toml(path, FigureSpecError)
     _check_keys(data, {"tol", "ring", "cache", "figure"}, file, "")
     spec = {"tol": parse_tol(data.get("tol", 1e-8), file), "ring": parse_ring(data.get("ring"), file),
             "cache": data.get("cache", "cache"), "figures": [], "file": file, "dir": path.parent}

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 __all__ = ["rhs13", "jac13", "rhs7", "jac7", "energy_density", "IDX13"]

@@ -34,7 +34,6 @@ landing's T (work 2 M_landing dT, first order); the release at T = pi does no wo
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
@@ -42,6 +41,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .spec import check_keys, parse_ring_table, read_toml
 from .states import LOADS, STATE_NAMES, STATES
 
 __all__ = ["Scene", "ScenePath", "SceneStep", "SceneSpecError", "SceneError", "StepResult",
@@ -129,24 +129,11 @@ def _state(v, file, key):
 
 
 def _check_keys(d, allowed, file, prefix):
-    for k in d:
-        if k not in allowed:
-            raise _err(file, f"{prefix}{k}", f"unknown key; expected one of {', '.join(sorted(allowed))}")
+    check_keys(d, allowed, file, prefix, SceneSpecError)
 
 
 def parse_ring(d, file, key="ring"):
-    from .states import Ring
-    if d is None:
-        return None
-    if not isinstance(d, dict):
-        raise _err(file, key, "expected a table")
-    allowed = {"h_over_t", "poisson", "corner_radius_mm", "edge_length_mm", "thickness_mm"}
-    _check_keys(d, allowed, file, key + ".")
-    vals = {k: parse_number(v, file, f"{key}.{k}") for k, v in d.items()}
-    try:
-        return Ring(**vals)
-    except ValueError as exc:
-        raise _err(file, key, str(exc)) from None
+    return parse_ring_table(d, file, key, parse_number, SceneSpecError)
 
 
 def parse_tol(v, file, key="tol"):
@@ -183,12 +170,7 @@ def load_scene(path) -> Scene:
     """Read and validate a scene spec (TOML).  Raises SceneSpecError (one line: file, key)."""
     path = Path(path)
     file = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise SceneSpecError(f"{file}: cannot read ({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneSpecError(f"{file}: TOML syntax error: {exc}") from None
+    data = read_toml(path, SceneSpecError)
     _check_keys(data, {"name", "description", "kn", "tol", "ring", "start", "step", "path"}, file, "")
     if "kn" not in data:
         raise _err(file, "kn", "missing")

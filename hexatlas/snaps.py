@@ -11,7 +11,6 @@ that still carries a moment there.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -97,8 +97,44 @@ class SweepSpec:
                 for r in self.states for load in r.loads for kn in r.kn_values()]
 
 
-def _err(path, key, msg):
-    return SpecError(f"{path}: {key}: {msg}")
+def _err(path, key, msg, error=None):
+    return (error or SpecError)(f"{path}: {key}: {msg}")
+
+
+def read_toml(path, error=None) -> dict:
+    """The TOML table of `path`; a missing file or bad syntax raises `error` (default
+    SpecError) with a one-line message naming the file."""
+    error = error or SpecError
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise error(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{path}: not valid TOML ({exc})") from None
+
+
+def check_keys(d: dict, allowed, file, prefix: str = "", error=None):
+    """Reject a key of table `d` outside `allowed`, naming it as prefix + key."""
+    for k in d:
+        if k not in allowed:
+            raise _err(file, f"{prefix}{k}", f"unknown key; expected one of {', '.join(sorted(allowed))}", error)
+
+
+RING_KEYS = ("h_over_t", "poisson", "corner_radius_mm", "edge_length_mm", "thickness_mm")
+
+
+def parse_ring_table(d, file, key, number, error=None):
+    """A [ring] table as a Ring (None when absent); `number(v, file, key)` parses a value."""
+    if d is None:
+        return None
+    if not isinstance(d, dict):
+        raise _err(file, key, "expected a table", error)
+    check_keys(d, RING_KEYS, file, key + ".", error)
+    try:
+        return Ring(**{k: number(v, file, f"{key}.{k}") for k, v in d.items()})
+    except ValueError as exc:
+        raise _err(file, key, str(exc), error) from None
 
 
 def _number(path, key, v, positive=False):
@@ -122,9 +158,7 @@ def _loads(path, key, v):
 
 def parse_spec(data: dict, path: str = "<spec>") -> SweepSpec:
     known = {"name", "tolerance", "loads", "ring", "states", "description"}
-    for k in data:
-        if k not in known:
-            raise _err(path, k, f"unknown key (expected {', '.join(sorted(known))})")
+    check_keys(data, known, path)
     name = data.get("name")
     if not isinstance(name, str) or not name or any(c in name for c in "/\\ "):
         raise _err(path, "name", f"expected a short name without spaces or slashes, got {name!r}")
@@ -132,19 +166,8 @@ def parse_spec(data: dict, path: str = "<spec>") -> SweepSpec:
     if not 1e-14 <= tol <= 1e-2:
         raise _err(path, "tolerance", f"must lie in [1e-14, 1e-2], got {tol!r}")
     default_loads = _loads(path, "loads", data.get("loads", ["corner", "edge"]))
-    ring_tab = data.get("ring", {})
-    if not isinstance(ring_tab, dict):
-        raise _err(path, "ring", "expected a table")
-    ring_keys = {"h_over_t", "poisson", "corner_radius_mm", "edge_length_mm", "thickness_mm"}
-    kw = {}
-    for k, v in ring_tab.items():
-        if k not in ring_keys:
-            raise _err(path, f"ring.{k}", f"unknown key (expected {', '.join(sorted(ring_keys))})")
-        kw[k] = _number(path, f"ring.{k}", v)
-    try:
-        ring = Ring(**kw)
-    except ValueError as exc:
-        raise _err(path, "ring", str(exc)) from None
+    ring = parse_ring_table(data.get("ring"), path, "ring",
+                            lambda v, f, k: _number(f, k, v)) or Ring()
     states_tab = data.get("states")
     if not isinstance(states_tab, dict) or not states_tab:
         raise _err(path, "states", "expected at least one [states.<name>] table")
@@ -154,9 +177,7 @@ def parse_spec(data: dict, path: str = "<spec>") -> SweepSpec:
             raise _err(path, f"states.{st}", f"unknown state (expected one of {', '.join(STATES)})")
         if not isinstance(tab, dict):
             raise _err(path, f"states.{st}", "expected a table")
-        for k in tab:
-            if k not in {"kn_min", "kn_max", "kn_step", "loads"}:
-                raise _err(path, f"states.{st}.{k}", "unknown key (expected kn_min, kn_max, kn_step, loads)")
+        check_keys(tab, {"kn_min", "kn_max", "kn_step", "loads"}, path, f"states.{st}.")
         for k in ("kn_min", "kn_max"):
             if k not in tab:
                 raise _err(path, f"states.{st}.{k}", "missing")
@@ -173,11 +194,4 @@ def parse_spec(data: dict, path: str = "<spec>") -> SweepSpec:
 
 
 def load_spec(path) -> SweepSpec:
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise SpecError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(f"{path}: not valid TOML ({exc})") from None
-    return parse_spec(data, str(path))
+    return parse_spec(read_toml(path), str(path))

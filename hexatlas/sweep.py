@@ -18,15 +18,12 @@ duplicates one.  A point the engine cannot finish is recorded as unresolved with
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 import traceback
-from collections import Counter
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from .spec import SweepSpec, Task
@@ -135,11 +132,6 @@ def _spec_record(spec: SweepSpec) -> dict:
             "ring": spec.ring.as_dict(), "spec": spec.raw}
 
 
-def _init_worker():
-    # keep BLAS single-threaded inside worker processes
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-
-
 def run_sweep(spec: SweepSpec, out: Path, jobs: int | None = None, scheduler: str | None = None,
               force: bool = False, progress=None) -> pd.DataFrame:
     """Run every unfinished point of `spec` into `out`; returns the full table.
@@ -177,15 +169,21 @@ def _interleave(todo):
     return todo[::2] + todo[1::2]
 
 
+def _drain(results, progress, done, total):
+    """Report each finished point (an iterable of futures, in completion order)."""
+    for f in results:
+        row = f.result()
+        done += 1
+        if progress is not None:
+            progress(row, done, total)
+
+
 def _run_pool(todo, out, jobs, progress, done, total):
-    ex = ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker)
+    # BLAS threads are limited by hexatlas' import (before numpy) in every worker
+    ex = ProcessPoolExecutor(max_workers=jobs)
     try:
         futs = [ex.submit(run_point, task, str(out)) for task in _interleave(todo)]
-        for f in as_completed(futs):
-            row = f.result()
-            done += 1
-            if progress is not None:
-                progress(row, done, total)
+        _drain(as_completed(futs), progress, done, total)
     except BaseException:
         ex.shutdown(wait=False, cancel_futures=True)
         raise
@@ -197,11 +195,7 @@ def _run_dask(todo, out, address, progress, done, total):
     with Client(address, timeout="10s") as client:
         futs = client.map(run_point, todo, out=str(out), pure=False)
         try:
-            for f in das_completed(futs):
-                row = f.result()
-                done += 1
-                if progress is not None:
-                    progress(row, done, total)
+            _drain(das_completed(futs), progress, done, total)
         except BaseException:
             client.cancel(futs)
             raise

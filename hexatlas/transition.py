@@ -25,7 +25,7 @@ from .continuation import (MOMENT_ZERO, ContinuationOptions, ConvergenceError, E
                            _Counter, _newton, _point_on_step, continue_path, correct_at)
 from .relax import DiscreteQuarter
 from .shapes import QuarterShape, quarter_shape, ring_centreline
-from .snaps import Landing, SnapError, land, release
+from .snaps import SnapError, land, release
 from .states import RESOLUTION_FACTOR, QuarterModel, Ring, quarter_model
 
 __all__ = ["Transition", "transition", "DEFAULT_TOL"]
