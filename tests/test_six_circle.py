@@ -435,3 +435,23 @@ def test_quarter_class_range_matches_whole_ring_stability(state, brackets):
     assert {r.class_lower, r.class_upper} <= {0, 2}
     assert abs(lo - r.kn_lower) < 3e-3 and abs(hi - r.kn_upper) < 3e-3, (lo, hi, r)
     assert r.kn_lower < STRESS_FREE_KN[state] < r.kn_upper
+
+
+@pytest.mark.parametrize("state", NEW + ("star", "daisy", "line"))
+def test_overlap_sweep_matches_nearest_segment_gaps(state):
+    """overlap_mask's sweep along the principal axis flags exactly the nodes whose nearest
+    far segment (node_gaps, all pairs) is closer than the thickness: for the planar loop
+    as built (in a plane x = const), turned to a generic orientation, and for thicknesses
+    that cut through the two-layer arcs."""
+    from hexatlas.engine.classify import node_gaps, overlap_mask
+    m = quarter_model(state, "corner", 1.5 if state in NEW else 0.5)
+    p = ReducedShooting(m, 6)
+    P = loop_overlap(quarter_shape(p, p.planar_start(), 64), m.ring.thickness)[0]
+    rng = np.random.default_rng(7)
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    for pts in (P, P @ Q.T + rng.normal(size=3)):
+        gaps, ds = node_gaps(pts)
+        for t in (m.ring.thickness, 0.01, 0.05, 0.2):
+            mask, ds2 = overlap_mask(pts, t)
+            assert np.array_equal(mask, gaps < t)
+            assert np.allclose(ds, ds2)

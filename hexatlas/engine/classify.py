@@ -164,11 +164,10 @@ def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Featu
                     overlap=float(ds[mask].sum() / ds.sum()))
 
 
-def node_gaps(P, separation: float = OVERLAP_SEPARATION, chunk: int = 256):
+def node_gaps(P, separation: float = OVERLAP_SEPARATION):
     """For each node of the closed polyline P (n, 3): its distance to the nearest segment of
     the rod at least `separation` away along it (cyclically).  Returns (gaps (n,), ds (n,))
-    with ds the length each node stands for (half its two neighbouring segments).
-    (`chunk` is kept for the callers; the compiled loop needs no blocking.)"""
+    with ds the length each node stands for (half its two neighbouring segments)."""
     P = np.ascontiguousarray(P, dtype=float)
     seg = np.roll(P, -1, axis=0) - P                      # segment i: P[i] -> P[i+1]
     ls = np.sqrt(np.einsum("ij,ij->i", seg, seg))
@@ -211,12 +210,66 @@ def _node_gaps(P, seg, ls, separation):
     return gaps
 
 
-def overlap_mask(P, thickness: float, separation: float = OVERLAP_SEPARATION, chunk: int = 256):
+def overlap_mask(P, thickness: float, separation: float = OVERLAP_SEPARATION):
     """Which nodes of the closed polyline P (n, 3) lie within `thickness` of a segment of the
     rod at least `separation` away along it (cyclically): the rod's multi-layer portions.
-    Returns (mask (n,), ds (n,)) with ds the length each node stands for."""
-    gaps, ds = node_gaps(P, separation, chunk)
-    return gaps < thickness, ds
+    Returns (mask (n,), ds (n,)) with ds the length each node stands for.
+
+    The same test as node_gaps(P) < thickness (the same distances, compared alike), but
+    only the segments whose extent along the polyline's principal axis comes within
+    `thickness` of the node are measured (a sweep over the segments sorted along it):
+    about O(n log n) for a rod much thinner than the ring, where node_gaps' nearest-segment
+    search is O(n^2)."""
+    P = np.ascontiguousarray(P, dtype=float)
+    seg = np.roll(P, -1, axis=0) - P
+    ls = np.sqrt(np.einsum("ij,ij->i", seg, seg))
+    ds = 0.5 * (ls + np.roll(ls, 1))
+    X = P - P.mean(axis=0)
+    axis = np.linalg.eigh(X.T @ X)[1][:, -1]           # the direction of largest spread
+    return _within(P, np.ascontiguousarray(seg), ls, P @ axis, seg @ axis, float(separation),
+                   float(thickness)), ds
+
+
+@njit(cache=True)
+def _within(P, seg, ls, x, dx, separation, radius):
+    """For each node: whether a segment at least `separation` away along the rod lies
+    closer than `radius` (clamped projection, as _node_gaps), by a sweep along the
+    projections x (nodes) and dx (segments) on one axis (|dx| bounds the distance below)."""
+    n = P.shape[0]
+    s = np.empty(n)
+    acc = 0.0
+    for i in range(n):
+        s[i] = acc
+        acc += ls[i]
+    total = acc
+    lo = np.empty(n)
+    width = 0.0
+    for j in range(n):
+        lo[j] = min(x[j], x[j] + dx[j])
+        width = max(width, abs(dx[j]))
+    order = np.argsort(lo)
+    los = lo[order]
+    mask = np.zeros(n, dtype=np.bool_)
+    for a in range(n):
+        # a segment within radius has lo <= x + radius and lo + width >= x - radius
+        k0 = np.searchsorted(los, x[a] - radius - width)
+        k1 = np.searchsorted(los, x[a] + radius, side="right")
+        for k in range(k0, k1):
+            j = order[k]
+            sep = abs(s[a] - (s[j] + 0.5 * ls[j]))
+            if total - sep < sep:
+                sep = total - sep
+            if sep < separation:
+                continue
+            w0, w1, w2 = P[a, 0] - P[j, 0], P[a, 1] - P[j, 1], P[a, 2] - P[j, 2]
+            uu = max(seg[j, 0] * seg[j, 0] + seg[j, 1] * seg[j, 1] + seg[j, 2] * seg[j, 2], 1e-300)
+            t = (w0 * seg[j, 0] + w1 * seg[j, 1] + w2 * seg[j, 2]) / uu
+            t = min(max(t, 0.0), 1.0)
+            r0, r1, r2 = w0 - t * seg[j, 0], w1 - t * seg[j, 1], w2 - t * seg[j, 2]
+            if math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) < radius:
+                mask[a] = True
+                break
+    return mask
 
 
 def loop_overlap(quarter: QuarterShape, thickness: float):
