@@ -69,10 +69,26 @@ def shape_frame(t, point):
 
 def csv_text(columns, rows, float_format: str | None = None) -> str:
     """CSV as pandas writes it (floats by repr, shortest round trip, or by float_format as
-    pandas' float_format), without pandas: the run path stays free of its ~0.3 s import."""
-    fl = repr if float_format is None else (lambda v: float_format % v)
+    pandas' float_format), without pandas: the run path stays free of its ~0.3 s import.
+
+    Each row is formatted by one %-format when every column holds floats only or no float
+    at all (the usual case: ~5x faster than formatting value by value); a column that mixes
+    them is formatted value by value, with the same result."""
+    rows = [tuple(r) for r in rows]
     out = [",".join(columns)]
-    out += [",".join(fl(v) if isinstance(v, float) else str(v) for v in r) for r in rows]
+    if rows:
+        kinds = []
+        for col in zip(*rows):
+            types = set(map(type, col))
+            floats = [issubclass(k, float) for k in types]
+            kinds.append("float" if all(floats) else "other" if not any(floats) else "mixed")
+        if len(kinds) == len(rows[0]) and "mixed" not in kinds and len(set(map(len, rows))) == 1:
+            ff = "%r" if float_format is None else float_format
+            fmt = ",".join(ff if k == "float" else "%s" for k in kinds)
+            out += map(fmt.__mod__, rows)
+        else:
+            fl = repr if float_format is None else (lambda v: float_format % v)
+            out += [",".join(fl(v) if isinstance(v, float) else str(v) for v in r) for r in rows]
     return "\n".join(out) + "\n"
 
 

@@ -45,7 +45,7 @@ a constant, the quarter problem's Jacobian in its shooting unknowns), or a symme
 bifurcation in the others.  Starting from a planar state that is stable as a free ring (its
 kn inside the range of engine/stability.py), every gripped class is stable at T = 0 (a
 constraint can only stabilise), and a class stays stable until its determinant first
-changes sign; that T is located by bisection along the path step.
+changes sign; that T is located by Brent's method along the path step.
 """
 from __future__ import annotations
 
@@ -310,7 +310,7 @@ class ClassCrossing:
 
 def first_crossings(problem, path, opts, classes=None, tol: float = 1e-9) -> dict:
     """{class: ClassCrossing or None}: the first sign change of each class's determinant
-    along `path` (a RawPath of `problem`), located by bisection in the pseudo-arclength of
+    along `path` (a RawPath of `problem`), located by Brent's method in the pseudo-arclength of
     the step that holds it (to `tol` in arclength).
 
     The path's steps follow the symmetric problem, so a determinant can dip through zero
@@ -329,7 +329,7 @@ def first_crossings(problem, path, opts, classes=None, tol: float = 1e-9) -> dic
         s0 = math.copysign(1.0, d[0][c])
         for i in range(1, len(pts)):
             if d[i][c] * s0 < 0:
-                out[c] = _bisect(mon, f, pts[i - 1], pts[i], c, d[i - 1][c], opts, tol)
+                out[c] = _locate(mon, f, pts[i - 1], pts[i], c, d[i - 1][c], d[i][c], opts, tol)
                 break
             if 0 < i < len(pts) - 1:
                 lo = abs(d[i][c])
@@ -368,9 +368,9 @@ def _dip(mon, f, A, B, C, cls, s0, opts, tol):
                 x2 = a + g * (b - a)
                 f2 = val(x2)
         if min(f1, f2) < 0:
-            s_neg = x1 if f1 < 0 else x2
+            s_neg, f_neg = (x1, f1) if f1 < 0 else (x2, f2)
             N = point_on_step(f, P, s_neg, opts)
-            return _bisect(mon, f, P, N, cls, s0 * abs(mon.determinants(P.x)[cls]), opts, tol)
+            return _locate(mon, f, P, N, cls, mon.determinants(P.x)[cls], s0 * f_neg, opts, tol)
     return None
 
 
@@ -383,16 +383,23 @@ def symmetry_breaking(crossings: dict) -> ClassCrossing | None:
     return min(found, key=lambda c: c.arclength) if found else None
 
 
-def _bisect(mon, f, A, B, cls, dA, opts, tol) -> ClassCrossing:
-    lo, hi = 0.0, float(np.linalg.norm(B.x - A.x))
-    P = B
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        P = point_on_step(f, A, mid, opts)
-        d = mon.determinants(P.x)[cls]
-        if d * dA > 0:
-            lo = mid
-        else:
-            hi = mid
-    return ClassCrossing(cls, float(P.x[-1]), float(P.arclength))
+def _locate(mon, f, A, B, cls, dA, dB, opts, tol) -> ClassCrossing:
+    """The sign change of `cls`'s determinant between A (value dA) and B (value dB, of the
+    other sign) on the step A -> B, to `tol` in arclength along the step: Brent's method
+    on the determinant as a function of the distance along the step, which is smooth
+    there (about 6-10 corrections, where bisection took ~27)."""
+    from scipy.optimize import brentq
+    h = float(np.linalg.norm(B.x - A.x))
+    seen = {0.0: A, h: B}
 
+    def det(s):
+        if s == 0.0:
+            return dA
+        if s == h:
+            return dB
+        P = seen[s] = point_on_step(f, A, s, opts)
+        return mon.determinants(P.x)[cls]
+
+    s = brentq(det, 0.0, h, xtol=tol, rtol=4 * np.finfo(float).eps, maxiter=200)
+    P = seen.get(s) or point_on_step(f, A, s, opts)
+    return ClassCrossing(cls, float(P.x[-1]), float(P.arclength))

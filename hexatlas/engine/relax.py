@@ -358,14 +358,37 @@ class DiscreteQuarter:
                                       step, beta, gtol, max_iter, self.turns)
         return RelaxResult(z, int(it), float(gn), lam, bool(gn < gtol))
 
-    def reduced_hessian_eigenvalues(self, z, T_fixed, free_T=False, eps=1e-6):
+    def reduced_hessian_eigenvalues(self, z, T_fixed, free_T=False, eps=1e-6, count=None):
         """Eigenvalues of the Lagrangian's Hessian on the constraint's tangent space, in
-        the energy metric (dimensionless; > 0 for a stable equilibrium)."""
-        return self.reduced_hessian_modes(z, T_fixed, free_T, eps)[0]
+        the energy metric (dimensionless; > 0 for a stable equilibrium), ascending: all of
+        them, or the `count` smallest.  Computed on an orthonormal basis of the tangent
+        space (no eigenvectors), the same numbers as reduced_hessian_modes' at a fraction
+        of its cost."""
+        import scipy.linalg as sla
+        Hs, As, _ = self._metric_hessian(z, T_fixed, free_T, eps)
+        Q = np.linalg.qr(As.T, mode="complete")[0]
+        Z = Q[:, As.shape[0]:]                    # the tangent space, orthonormal
+        K = Z.T @ Hs @ Z
+        K = 0.5 * (K + K.T)
+        if count is None or count >= K.shape[0]:
+            return np.linalg.eigvalsh(K)
+        return sla.eigh(K, eigvals_only=True, subset_by_index=[0, count - 1], driver="evr")
 
     def reduced_hessian_modes(self, z, T_fixed, free_T=False, eps=1e-6):
         """(eigenvalues (k,), modes (nz, k)) of the reduced Hessian, ascending; each mode is
         a direction dz in the variables z, tangent to the constraint, of unit energy norm."""
+        nz = len(z)
+        Hs, As, s = self._metric_hessian(z, T_fixed, free_T, eps)
+        # the tangent space in metric coordinates w = M^{1/2} z: project, and lift the
+        # constraint directions far above the spectrum
+        P = np.eye(nz) - As.T @ np.linalg.solve(As @ As.T, As)
+        ev, W = np.linalg.eigh(P @ Hs @ P + 1e6 * (np.eye(nz) - P))
+        keep = ev < 1e5
+        return ev[keep], W[:, keep] * s[:, None]
+
+    def _metric_hessian(self, z, T_fixed, free_T, eps):
+        """(Hs, As, s): the Lagrangian's Hessian and the constraint Jacobian in metric
+        coordinates w = M^{1/2} z (s = M^{-1/2} on the diagonal)."""
         nz, Ti, gi, gs = self.layout(free_T)
         m = self.model
         minv = self.metric_inverse(free_T)
@@ -376,15 +399,8 @@ class DiscreteQuarter:
         H = lagrangian_hessian(z, lam, self.lens, self.k0e, m.a, m.b, m.Mn, Ti, T_fixed, gi, 0.0,
                                gs, eps, self.turns)
         H = 0.5 * (H + H.T)
-        # the tangent space in metric coordinates w = M^{1/2} z: project, and lift the
-        # constraint directions far above the spectrum
         s = np.sqrt(minv)
-        Hs = (H * s[:, None]) * s[None, :]
-        As = A * s[None, :]
-        P = np.eye(nz) - As.T @ np.linalg.solve(As @ As.T, As)
-        ev, W = np.linalg.eigh(P @ Hs @ P + 1e6 * (np.eye(nz) - P))
-        keep = ev < 1e5
-        return ev[keep], W[:, keep] * s[:, None]
+        return (H * s[:, None]) * s[None, :], A * s[None, :], s
 
 
 def sample_elements(problem, dq: DiscreteQuarter, x) -> np.ndarray:

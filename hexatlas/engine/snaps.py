@@ -57,7 +57,7 @@ def stability_eigenvalue(problem, x, free_T: bool = False) -> float:
     z = dq.pack(k_el, x[2], x[-1], free_T)
     nz, Ti, gi, gs = dq.layout(free_T)
     project_onto(z, dq.metric_inverse(free_T), dq.lens, Ti, x[-1], gi, 0.0, gs, 1e-13, dq.turns)
-    return float(dq.reduced_hessian_eigenvalues(z, x[-1], free_T)[0])
+    return float(dq.reduced_hessian_eigenvalues(z, x[-1], free_T, count=1)[0])
 
 
 def land(problem, dq: DiscreteQuarter, start: PathPoint, nudge: PathPoint, offset: float = 0.01,
