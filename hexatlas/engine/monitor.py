@@ -61,7 +61,7 @@ from .rod import PI, TWO_PI
 from .continuation import CountingProblem, point_on_step
 
 __all__ = ["CLASSES", "SymmetryMonitor", "ClassCrossing", "first_crossings", "symmetry_breaking",
-           "variational_shoot", "class_determinants"]
+           "variational_start", "variational_shoot", "class_determinants"]
 
 CLASSES = ("symmetric", "odd-A", "odd-B", "odd-AB")
 #: the global direction (0 = E1 out of plane, 1 = E2, 2 = E3) of the force a class allows
@@ -75,13 +75,6 @@ def _left(q):
     w, x, y, z = q
     return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
 
-
-def _rotation(q):
-    """R(q): the directors d1, d2, d3 (global) as its columns."""
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 @njit(cache=True)
 def _variational_rhs(w, xi, k0, a, b, Mn, out):
@@ -118,6 +111,33 @@ def _variational_rhs(w, xi, k0, a, b, Mn, out):
         out[o + 10] = c * (q0 * d1 - q3 * d2 + q2 * d3 + e0 * k1 - e3 * k2 + e2 * k3)
         out[o + 11] = c * (q3 * d1 + q0 * d2 - q1 * d3 + e3 * k1 + e0 * k2 - e1 * k3)
         out[o + 12] = c * (-q2 * d1 + q1 * d2 + q0 * d3 - e2 * k1 + e1 * k2 + e0 * k3)
+
+
+@njit(cache=True)
+def variational_start(y0):
+    """w at the left end for the general model's state y0 (13,): the base k and q, then the
+    nine unit increments: dk (body), dth (body; dq = q (0, dth) / 2) and dn along E1, E2, E3
+    (in body components, the rows of R(q))."""
+    w = np.zeros(7 + 9 * 13)
+    w[0:3] = y0[3:6]
+    q0, q1, q2, q3 = y0[9], y0[10], y0[11], y0[12]
+    w[3], w[4], w[5], w[6] = q0, q1, q2, q3
+    for c in range(3):
+        w[7 + 13 * c + 3 + c] = 1.0                                  # dk_c
+    # dq = q * (0, e_c) / 2: the columns 1..3 of L(q), halved
+    L = ((-q1, -q2, -q3), (q0, -q3, q2), (q3, q0, -q1), (-q2, q1, q0))
+    for c in range(3):
+        o = 7 + 13 * (3 + c) + 9
+        for r in range(4):
+            w[o + r] = 0.5 * L[r][c]
+    R = ((1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2)),
+         (2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1)),
+         (2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2)))
+    for c in range(3):                                               # dn along E_c: row c of R
+        o = 7 + 13 * (6 + c)
+        for r in range(3):
+            w[o + r] = R[c][r]
+    return w
 
 
 @njit(cache=True)
@@ -171,13 +191,7 @@ class SymmetryMonitor:
     def _shoot(self, x):
         """The variational system integrated from A to B for the solution x: w at B."""
         y0 = self.problem.full_initial(np.asarray(x, float))
-        q = y0[9:13]
-        S0 = np.zeros((13, 9))
-        S0[3:6, 0:3] = np.eye(3)                                     # dk (body)
-        S0[9:13, 3:6] = 0.5 * _left(q)[:, 1:]                        # dth (body): dq = q (0, dth)/2
-        S0[0:3, 6:9] = _rotation(q).T                                # dn along E1, E2, E3 (body comps)
-        w0 = np.concatenate([y0[3:5], y0[5:6], q, S0.T.ravel()])
-        return variational_shoot(w0, *self.problem.integration_args)
+        return variational_shoot(variational_start(y0), *self.problem.integration_args)
 
     def matrices(self, x) -> dict:
         """{class: D} at the solution x (the unknowns of the reduced problem)."""

@@ -61,11 +61,15 @@ STATE_TITLES = {"star-hexagram": ("star hexagram", "star"),
                 "6-circle-hexagram-in": ("6-circle hexagram, cusps inward (state 1)", "6-circle hexagram, cusps in"),
                 "6-circle-hexagram-out": ("6-circle hexagram, cusps outward (state 2)", "6-circle hexagram, cusps out"),
                 "9-loop-8": ('9-loop "8"', '9-loop "8"')}
-#: a-priori resolution factor per state over bvp.steps_for_tolerance (calibrated on the star
-#: under corner bend): the median resolution the a-posteriori error estimate settled on
-#: over the paper atlas at tol 1e-8, divided by the star's.  Only a starting guess: the
-#: transition refines until its error estimates meet the tolerance.
-RESOLUTION_FACTOR = {"star": 1.0, "daisy": 1.5, "line": 1.8, "eight": 1.8,
+#: a-priori resolution factor per state over bvp.steps_for_tolerance: chosen so that the
+#: first attempt meets the tolerance at most points of the paper atlas (tol 1e-8), since a
+#: miss solves the path twice.  At the first attempt's resolution the error estimate's
+#: median over the atlas is 0.1 tol for the star (n = 7: 2 of its 152 points are solved
+#: twice; with 1.0, n = 5, the median was 1.1-1.3 tol and 83 were, which cost 20 % more
+#: time than the finer first try), 0.1-0.15 tol for the daisy and 0.05-0.3 tol for the line
+#: and the "8".  Only a starting guess: the transition refines until its error estimates
+#: meet the tolerance.
+RESOLUTION_FACTOR = {"star": 1.4, "daisy": 1.5, "line": 1.8, "eight": 1.8,
                      "six-circle-in": 1.8, "six-circle-out": 1.8, "six-loop-8": 1.8}
 
 
