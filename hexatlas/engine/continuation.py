@@ -288,7 +288,7 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
         A = pts[-1]
         xp, cons = on_hyperplane(A.x, A.tangent, h)
         try:
-            xb, H, J, M, dM, U, it = newton(f, xp, cons, opts)
+            xb, H, J, M, dM, U, it = _correct(f, xp, cons, opts, _curved_guess(pts, xp, h))
             tb, sb = tangent_and_sign(J, A.tangent)
             turn = math.acos(max(-1.0, min(1.0, float(tb @ A.tangent))))
             if turn > opts.max_turn:
@@ -336,6 +336,33 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
         fac_it = 0.5 if it > opts.target_iterations + 2 else 2.0
         h = min(max(h * min(fac_delta, fac_turn, fac_it), 0.5 * h), min(2.0 * h, opts.step_max))
     return RawPath(pts, events, status, message, f.iterations, f.evaluations, rejected, unlocated)
+
+
+def _curved_guess(pts, xp, h):
+    """Newton's starting point for the step of length h from the last point A of `pts`:
+    the tangent predictor xp bent by the path's curvature, estimated from the turn of the
+    tangent over the previous step, (t_A - t_prev) / h_prev (second order in h where the
+    tangent predictor is first order; None on the first step).  The step stays on the
+    hyperplane of xp and its control measures the tangent predictor's error, so the points
+    are the same as from xp, found in fewer iterations."""
+    if len(pts) < 2:
+        return None
+    A, P = pts[-1], pts[-2]
+    hp = A.arclength - P.arclength
+    if not hp > 0:
+        return None
+    return xp + (0.5 * h * h / hp) * (A.tangent - P.tangent)
+
+
+def _correct(f, xp, cons, opts, guess):
+    """newton(f, guess, cons) for a step's corrector, from xp when that fails (or no
+    guess): the curved guess saves iterations, never a step."""
+    if guess is not None:
+        try:
+            return newton(f, guess, cons, opts)
+        except ConvergenceError:
+            pass
+    return newton(f, xp, cons, opts)
 
 
 def _events_between(f, A, B, h, opts, T_min=0.0, unlocated=None):

@@ -61,7 +61,7 @@ from .rod import PI, TWO_PI
 from .continuation import CountingProblem, point_on_step
 
 __all__ = ["CLASSES", "SymmetryMonitor", "ClassCrossing", "first_crossings", "symmetry_breaking",
-           "variational_start", "variational_shoot", "class_determinants"]
+           "variational_start", "variational_shoot", "class_determinants", "path_determinants"]
 
 CLASSES = ("symmetric", "odd-A", "odd-B", "odd-AB")
 #: the global direction (0 = E1 out of plane, 1 = E2, 2 = E3) of the force a class allows
@@ -226,6 +226,13 @@ class SymmetryMonitor:
         d = class_determinants(self._shoot(x), self.gripped_left, self.gripped_right, self.loop_phases)
         return {cls: float(v) for cls, v in zip(self.classes, d)}
 
+    def determinants_along(self, X) -> np.ndarray:
+        """(m, len(classes)): determinants() at each solution X[i], in one compiled call
+        (the path's saved points: no per-point dispatch)."""
+        Y0 = np.array([self.problem.full_initial(np.asarray(x, float)) for x in X])
+        return path_determinants(Y0, *self.problem.integration_args, self.gripped_left,
+                                 self.gripped_right, self.loop_phases)
+
     def determinants_from_matrices(self, x) -> dict:
         """determinants() from `matrices` with numpy (the reference for the compiled one)."""
         out = {}
@@ -313,6 +320,18 @@ def class_determinants(w, gripped_left, gripped_right, loop_phases):
     return out
 
 
+@njit(cache=True)
+def path_determinants(Y0, xi, k0, nsteps, a, b, Mn, RA, RB, gripped_left, gripped_right,
+                      loop_phases):
+    """class_determinants at each left-end state Y0[i] (m, 13): one row per point."""
+    m = Y0.shape[0]
+    out = np.empty((m, 5 if loop_phases else 4))
+    for i in range(m):
+        w = variational_shoot(variational_start(Y0[i]), xi, k0, nsteps, a, b, Mn, RA, RB)
+        out[i] = class_determinants(w, gripped_left, gripped_right, loop_phases)
+    return out
+
+
 @dataclass(frozen=True)
 class ClassCrossing:
     """The first point of a path where a class's determinant changes sign."""
@@ -338,7 +357,8 @@ def first_crossings(problem, path, opts, classes=None, tol: float = 1e-9) -> dic
     if not pts:
         return out
     f = CountingProblem(problem)
-    d = [mon.determinants(P.x) for P in pts]
+    D = mon.determinants_along([P.x for P in pts])
+    d = [dict(zip(mon.classes, map(float, row))) for row in D]
     for c in classes:
         s0 = math.copysign(1.0, d[0][c])
         for i in range(1, len(pts)):
