@@ -216,25 +216,28 @@ def overlap_mask(P, thickness: float, separation: float = OVERLAP_SEPARATION):
     Returns (mask (n,), ds (n,)) with ds the length each node stands for.
 
     The same test as node_gaps(P) < thickness (the same distances, compared alike), but
-    only the segments whose extent along the polyline's principal axis comes within
-    `thickness` of the node are measured (a sweep over the segments sorted along it):
-    about O(n log n) for a rod much thinner than the ring, where node_gaps' nearest-segment
-    search is O(n^2)."""
+    only the segments near the node are measured: the segments are binned by their
+    midpoints on a grid in the polyline's principal plane whose cells are thickness plus
+    half the longest segment wide, so every segment within `thickness` of a node has its
+    midpoint in the 3 x 3 cells around the node's (projection only shortens distances).
+    About O(n) for a rod much thinner than the ring, where node_gaps is O(n^2)."""
     P = np.ascontiguousarray(P, dtype=float)
     seg = np.roll(P, -1, axis=0) - P
     ls = np.sqrt(np.einsum("ij,ij->i", seg, seg))
     ds = 0.5 * (ls + np.roll(ls, 1))
     X = P - P.mean(axis=0)
-    axis = np.linalg.eigh(X.T @ X)[1][:, -1]           # the direction of largest spread
-    return _within(P, np.ascontiguousarray(seg), ls, P @ axis, seg @ axis, float(separation),
-                   float(thickness)), ds
+    axes = np.linalg.eigh(X.T @ X)[1]              # ascending: the last two span the plane
+    uv = np.ascontiguousarray(X @ axes[:, 1:])
+    mid = np.ascontiguousarray(uv + 0.5 * (seg @ axes[:, 1:]))
+    return _within(P, np.ascontiguousarray(seg), ls, uv, mid, float(separation), float(thickness)), ds
 
 
 @njit(cache=True)
-def _within(P, seg, ls, x, dx, separation, radius):
+def _within(P, seg, ls, uv, mid, separation, radius):
     """For each node: whether a segment at least `separation` away along the rod lies
-    closer than `radius` (clamped projection, as _node_gaps), by a sweep along the
-    projections x (nodes) and dx (segments) on one axis (|dx| bounds the distance below)."""
+    closer than `radius` (clamped projection, as _node_gaps); the candidates are the
+    segments whose midpoints (mid, in plane coordinates) share a grid cell, or a
+    neighbouring one, with the node (uv)."""
     n = P.shape[0]
     s = np.empty(n)
     acc = 0.0
@@ -242,33 +245,58 @@ def _within(P, seg, ls, x, dx, separation, radius):
         s[i] = acc
         acc += ls[i]
     total = acc
-    lo = np.empty(n)
-    width = 0.0
+    cell = radius + 0.5 * ls.max()
+    u0, v0 = min(uv[:, 0].min(), mid[:, 0].min()), min(uv[:, 1].min(), mid[:, 1].min())
+    nu = int((max(uv[:, 0].max(), mid[:, 0].max()) - u0) / cell) + 1
+    nv = int((max(uv[:, 1].max(), mid[:, 1].max()) - v0) / cell) + 1
+    while nu * nv > 4 * n + 4096:           # a coarser grid for a rod thick against the ring
+        cell *= 2.0
+        nu = (nu + 1) // 2
+        nv = (nv + 1) // 2
+    nu = int((max(uv[:, 0].max(), mid[:, 0].max()) - u0) / cell) + 1
+    nv = int((max(uv[:, 1].max(), mid[:, 1].max()) - v0) / cell) + 1
+    key = np.empty(n, dtype=np.int64)
+    start = np.zeros(nu * nv + 1, dtype=np.int64)
     for j in range(n):
-        lo[j] = min(x[j], x[j] + dx[j])
-        width = max(width, abs(dx[j]))
-    order = np.argsort(lo)
-    los = lo[order]
+        cu = min(int((mid[j, 0] - u0) / cell), nu - 1)
+        cv = min(int((mid[j, 1] - v0) / cell), nv - 1)
+        key[j] = cu * nv + cv
+        start[key[j] + 1] += 1
+    for c in range(nu * nv):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for j in range(n):
+        order[fill[key[j]]] = j
+        fill[key[j]] += 1
     mask = np.zeros(n, dtype=np.bool_)
     for a in range(n):
-        # a segment within radius has lo <= x + radius and lo + width >= x - radius
-        k0 = np.searchsorted(los, x[a] - radius - width)
-        k1 = np.searchsorted(los, x[a] + radius, side="right")
-        for k in range(k0, k1):
-            j = order[k]
-            sep = abs(s[a] - (s[j] + 0.5 * ls[j]))
-            if total - sep < sep:
-                sep = total - sep
-            if sep < separation:
-                continue
-            w0, w1, w2 = P[a, 0] - P[j, 0], P[a, 1] - P[j, 1], P[a, 2] - P[j, 2]
-            uu = max(seg[j, 0] * seg[j, 0] + seg[j, 1] * seg[j, 1] + seg[j, 2] * seg[j, 2], 1e-300)
-            t = (w0 * seg[j, 0] + w1 * seg[j, 1] + w2 * seg[j, 2]) / uu
-            t = min(max(t, 0.0), 1.0)
-            r0, r1, r2 = w0 - t * seg[j, 0], w1 - t * seg[j, 1], w2 - t * seg[j, 2]
-            if math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) < radius:
-                mask[a] = True
+        cu = min(int((uv[a, 0] - u0) / cell), nu - 1)
+        cv = min(int((uv[a, 1] - v0) / cell), nv - 1)
+        hit = False
+        for iu in range(max(cu - 1, 0), min(cu + 2, nu)):
+            for iv in range(max(cv - 1, 0), min(cv + 2, nv)):
+                c = iu * nv + iv
+                for k in range(start[c], start[c + 1]):
+                    j = order[k]
+                    sep = abs(s[a] - (s[j] + 0.5 * ls[j]))
+                    if total - sep < sep:
+                        sep = total - sep
+                    if sep < separation:
+                        continue
+                    w0, w1, w2 = P[a, 0] - P[j, 0], P[a, 1] - P[j, 1], P[a, 2] - P[j, 2]
+                    uu = max(seg[j, 0] * seg[j, 0] + seg[j, 1] * seg[j, 1] + seg[j, 2] * seg[j, 2], 1e-300)
+                    t = (w0 * seg[j, 0] + w1 * seg[j, 1] + w2 * seg[j, 2]) / uu
+                    t = min(max(t, 0.0), 1.0)
+                    r0, r1, r2 = w0 - t * seg[j, 0], w1 - t * seg[j, 1], w2 - t * seg[j, 2]
+                    if math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) < radius:
+                        hit = True
+                        break
+                if hit:
+                    break
+            if hit:
                 break
+        mask[a] = hit
     return mask
 
 
