@@ -362,6 +362,11 @@ def first_crossings(problem, path, opts, classes=None, tol: float = 1e-9) -> dic
     for c in classes:
         s0 = math.copysign(1.0, d[0][c])
         for i in range(1, len(pts)):
+            if d[i][c] * s0 < 0 and c == "symmetric" and i == len(pts) - 1 and path.status == "snap":
+                # the branch ends at its fold, located by the continuation: that is the
+                # symmetric class's zero (the quarter's Jacobian in its unknowns is singular)
+                out[c] = ClassCrossing(c, float(pts[i].T), float(pts[i].arclength))
+                break
             if d[i][c] * s0 < 0:
                 out[c] = _locate(mon, f, pts[i - 1], pts[i], c, d[i - 1][c], d[i][c], opts, tol)
                 break

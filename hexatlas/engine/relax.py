@@ -119,7 +119,7 @@ def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac, tu
     qt, dqt = _target(T, turns)
     C = np.empty(3)
     _mismatch(qt, Q[ne], C)
-    A = np.zeros((3, nz))
+    A = np.zeros((3, nz if with_jac else 0))
     if with_jac:
         q = Q[ne]
         # dC/dPhi for q_end -> exp(dPhi) q_end: (0, dPhi/2) * q
@@ -211,6 +211,28 @@ def project_with_jacobian(z, minv, lens, Ti, Tf, gi, gf, gs, tol, turns=1.0):
 
 
 @njit(cache=True)
+def _project_chord(z, minv, lens, Ti, Tf, gi, gf, gs, tol, turns):
+    """Project z (in place) onto the constraint by the chord method: the Jacobian A of the
+    first evaluation serves every update (after a descent step z is within ~1e-6 of the
+    constraint, where the chord iteration contracts by ~1e-6 per update at the third of
+    the cost of a Newton update's evaluation).  Returns (converged, A) with A the Jacobian
+    at z before the projection: one projection stale, O(|dz|), which the relaxation's
+    tangent projections tolerate (its next step measures and removes what is left)."""
+    C, A = constraint(z, lens, Ti, Tf, gi, gf, gs, True, turns)
+    if np.max(np.abs(C)) < tol:
+        return True, A
+    AM = A * minv
+    S = AM @ A.T
+    for _ in range(30):
+        mu = np.linalg.solve(S, C)
+        z -= AM.T @ mu
+        C, _ = constraint(z, lens, Ti, Tf, gi, gf, gs, False, turns)
+        if np.max(np.abs(C)) < tol:
+            return True, A
+    return False, A
+
+
+@njit(cache=True)
 def relax_kernel(z, minv, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, step, beta, gtol, max_iter,
                  turns=1.0):
     """Damped dynamics to a constrained local minimum.  Returns (z, iterations, |grad|_M, lam)."""
@@ -239,7 +261,9 @@ def relax_kernel(z, minv, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, step, beta, g
         vel -= AM.T @ np.linalg.solve(S, A @ vel)
         vel = beta * vel + step * d
         z += vel
-        _, C, A = project_with_jacobian(z, minv, lens, Ti, Tf, gi, gf, gs, 1e-14, turns)
+        ok, A = _project_chord(z, minv, lens, Ti, Tf, gi, gf, gs, 1e-14, turns)
+        if not ok:              # far from the constraint: Newton's projection
+            _, C, A = project_with_jacobian(z, minv, lens, Ti, Tf, gi, gf, gs, 1e-14, turns)
     return z, it, gn, lam
 
 
