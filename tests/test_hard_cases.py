@@ -128,3 +128,34 @@ def test_tight_tolerance_with_a_corner_at_the_free_end(tol):
     t = transition("line", "edge", 0.0, tol=tol)
     assert t.status == "ok", t.message
     assert t.final_state == "3-loop-8" and t.relative_error() <= tol
+
+
+@pytest.mark.parametrize("state,load,kn,free_T", [("star", "edge", 0.25, False), ("star", "edge", 0.25, True),
+                                                  ("daisy", "corner", 0.36, False), ("line", "corner", 0.5, False),
+                                                  ("star", "corner+edge", 0.5, False),
+                                                  ("star", "corner+edge", 0.5, True)])
+def test_discrete_rod_hessian_matches_finite_differences(state, load, kn, free_T):
+    """The stability test's Hessian of E - lam . C, assembled from the rotation chain's
+    structure, equals the central differences of the exact gradient (to their own error,
+    ~1e-10), with the global angle free or tied to T and with T free: at a snap's landing
+    or mid-path, projected onto the constraint."""
+    from hexatlas.engine.relax import (DiscreteQuarter, constraint, energy_grad, lagrangian_hessian,
+                                       lagrangian_hessian_fd, project_onto, sample_elements)
+    t = transition(state, load, kn, tol=1e-6, monitor=False)
+    pt = t.snaps[0].point if t.snaps else t.connected.points[len(t.connected.points) // 2]
+    p, x = t.problem, pt.x
+    dq = DiscreteQuarter(p.model, 16, p.left_sign)
+    z = dq.pack(sample_elements(p, dq, x), x[2], x[-1], free_T)
+    nz, Ti, gi, gs = dq.layout(free_T)
+    project_onto(z, dq.metric_inverse(free_T), dq.lens, Ti, x[-1], gi, 0.0, gs, 1e-13, dq.turns)
+    m = dq.model
+    grad = np.empty(nz)
+    energy_grad(z, dq.lens, dq.k0e, m.a, m.b, m.Mn, grad)
+    A = constraint(z, dq.lens, Ti, x[-1], gi, 0.0, gs, True, dq.turns)[1]
+    lam = np.linalg.lstsq(A.T, grad, rcond=None)[0]
+    assert np.abs(lam).max() > 1e-3                     # a loaded state: the chain terms count
+    args = (z, lam, dq.lens, dq.k0e, m.a, m.b, m.Mn, Ti, x[-1], gi, 0.0, gs, 1e-6, dq.turns)
+    H, H_fd = lagrangian_hessian(*args), lagrangian_hessian_fd(*args)
+    scale = np.abs(H_fd).max()
+    assert np.abs(H - H_fd).max() < 1e-8 * scale
+    assert np.abs(H - H.T).max() < 1e-9 * scale

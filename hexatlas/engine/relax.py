@@ -24,7 +24,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["DiscreteQuarter", "RelaxResult", "project_onto", "left_unknowns", "sample_elements"]
+__all__ = ["DiscreteQuarter", "RelaxResult", "project_onto", "left_unknowns", "sample_elements",
+           "lagrangian_hessian", "lagrangian_hessian_fd"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -268,8 +269,9 @@ def relax_kernel(z, minv, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, step, beta, g
 
 
 @njit(cache=True)
-def lagrangian_hessian(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, turns=1.0):
-    """Central-difference Hessian of E(z) - lam . C(z) (exact gradients differenced)."""
+def lagrangian_hessian_fd(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, turns=1.0):
+    """Central-difference Hessian of E(z) - lam . C(z) (exact gradients differenced): the
+    reference `lagrangian_hessian` is checked against."""
     nz = z.shape[0]
     H = np.empty((nz, nz))
     gp = np.empty(nz)
@@ -287,6 +289,159 @@ def lagrangian_hessian(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, tur
             lp = gp[i] - (lam[0] * Ap[0, i] + lam[1] * Ap[1, i] + lam[2] * Ap[2, i])
             lm = gm[i] - (lam[0] * Am[0, i] + lam[1] * Am[1, i] + lam[2] * Am[2, i])
             H[i, j] = (lp - lm) / (2.0 * eps)
+    return H
+
+
+@njit(cache=True)
+def _end_gradient(qt, q, lam, out):
+    """mu = D^T lam: the gradient of lam . C under a spatial rotation of the end frame q
+    (q -> exp(dPhi) q), D as in `constraint`."""
+    G = np.empty((4, 3))
+    G[0, 0], G[0, 1], G[0, 2] = -q[1], -q[2], -q[3]
+    G[1, 0], G[1, 1], G[1, 2] = q[0], q[3], -q[2]
+    G[2, 0], G[2, 1], G[2, 2] = -q[3], q[0], q[1]
+    G[3, 0], G[3, 1], G[3, 2] = q[2], -q[1], q[0]
+    w, x, y, zz = qt[0], qt[1], qt[2], qt[3]
+    Vq = np.empty((3, 4))
+    Vq[0, 0], Vq[0, 1], Vq[0, 2], Vq[0, 3] = -x, w, zz, -y
+    Vq[1, 0], Vq[1, 1], Vq[1, 2], Vq[1, 3] = -y, -zz, w, x
+    Vq[2, 0], Vq[2, 1], Vq[2, 2], Vq[2, 3] = -zz, y, -x, w
+    D = 0.5 * (Vq @ G)
+    for c in range(3):
+        out[c] = D[0, c] * lam[0] + D[1, c] * lam[1] + D[2, c] * lam[2]
+
+
+@njit(cache=True)
+def lagrangian_hessian(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, turns=1.0):
+    """Hessian of E(z) - lam . C(z), assembled from the structure of the rotation chain
+    Q_end = Q0 exp(v_0) ... exp(v_ne-1), v_i = 2 pi l_i z_i (what `lagrangian_hessian_fd`
+    differences column by column).
+
+    With Omega_i = 2 pi l_i R(Q_i+1) Jr(v_i) (an element's increment as a spatial rotation of
+    the end), mu = D^T lam and K = d mu / dPhi (the end frame turned in space), the blocks of
+    lam . C are Omega_k^T K Omega_i for k < i, Omega_k^T (K + [mu]x) Omega_i for k > i
+    (element i turns every frame after it), and on the diagonal Omega_i^T K Omega_i +
+    w_i^2 (d(Jr^T y)/dv + Jr^T [y]x Jr) with y = R(Q_i+1)^T mu.  The global angle g turns the
+    whole chain about E3 (as an element before the first).  K and d(Jr^T y)/dv are central
+    differences of 3 x 3 expressions (step 1e-5, 1e-6), the T column (the target frame, and
+    g when it is tied to T) a central difference of the gradient (step eps).  The energy is
+    quadratic in the curvatures: its Hessian is diagonal."""
+    ne = lens.shape[0]
+    nz = z.shape[0]
+    T = z[Ti] if Ti >= 0 else Tf
+    g = z[gi] if gi >= 0 else gf
+    if gi < 0 and gs != 0.0:
+        g = gs * T
+    Q = np.empty((ne + 1, 4))
+    Q[0, 0], Q[0, 1], Q[0, 2], Q[0, 3] = math.cos(0.5 * g), 0.0, 0.0, math.sin(0.5 * g)
+    e = np.empty(4)
+    v = np.empty(3)
+    for i in range(ne):
+        for c in range(3):
+            v[c] = TWO_PI * lens[i] * z[3 * i + c]
+        _qexp(v, e)
+        _qmul(Q[i], e, Q[i + 1])
+    qt, _ = _target(T, turns)
+    q = Q[ne]
+    mu = np.empty(3)
+    _end_gradient(qt, q, lam, mu)
+    K = np.empty((3, 3))
+    mp, mm, qp = np.empty(3), np.empty(3), np.empty(4)
+    hq = 1e-5
+    for c in range(3):
+        v[0] = v[1] = v[2] = 0.0
+        v[c] = hq
+        _qexp(v, e)
+        _qmul(e, q, qp)
+        _end_gradient(qt, qp, lam, mp)
+        v[c] = -hq
+        _qexp(v, e)
+        _qmul(e, q, qp)
+        _end_gradient(qt, qp, lam, mm)
+        for r in range(3):
+            K[r, c] = (mp[r] - mm[r]) / (2.0 * hq)
+    mux = np.array([[0.0, -mu[2], mu[1]], [mu[2], 0.0, -mu[0]], [-mu[1], mu[0], 0.0]])
+    KU = K + mux
+    # Omega_i (3 x 3 each) and the diagonal blocks' own terms
+    Om = np.empty((ne + 1, 3, 3))               # index ne: the global angle g (column E3 only)
+    own = np.empty((ne, 3, 3))
+    R = np.empty((3, 3))
+    Jr = np.empty((3, 3))
+    Jp = np.empty((3, 3))
+    Jm = np.empty((3, 3))
+    y = np.empty(3)
+    hv = 1e-6
+    for i in range(ne):
+        w = TWO_PI * lens[i]
+        for c in range(3):
+            v[c] = w * z[3 * i + c]
+        _rotmat(Q[i + 1], R)
+        _right_jacobian(v, Jr)
+        Om[i] = w * (R @ Jr)
+        for c in range(3):
+            y[c] = R[0, c] * mu[0] + R[1, c] * mu[1] + R[2, c] * mu[2]
+        yx = np.array([[0.0, -y[2], y[1]], [y[2], 0.0, -y[0]], [-y[1], y[0], 0.0]])
+        B = Jr.T @ (yx @ Jr)
+        for c in range(3):                      # d(Jr(v)^T y)/dv_c
+            vc = v[c]
+            v[c] = vc + hv
+            _right_jacobian(v, Jp)
+            v[c] = vc - hv
+            _right_jacobian(v, Jm)
+            v[c] = vc
+            for r in range(3):
+                B[r, c] += ((Jp[0, r] - Jm[0, r]) * y[0] + (Jp[1, r] - Jm[1, r]) * y[1]
+                            + (Jp[2, r] - Jm[2, r]) * y[2]) / (2.0 * hv)
+        own[i] = (w * w) * B
+    H = np.zeros((nz, nz))
+    cc = 4.0 * math.pi * math.pi
+    for i in range(ne):
+        l2 = 2.0 * lens[i]
+        H[3 * i, 3 * i] = l2 * 2.0 * cc * a
+        H[3 * i + 1, 3 * i + 1] = l2 * 2.0 * cc * b
+        H[3 * i + 2, 3 * i + 2] = l2 * 2.0 * cc
+    # lam . C: K Omega_i and (K + [mu]x) Omega_i once per element, then the blocks
+    KO = np.empty((ne, 3, 3))
+    UO = np.empty((ne, 3, 3))
+    for i in range(ne):
+        KO[i] = K @ Om[i]
+        UO[i] = KU @ Om[i]
+    for k in range(ne):
+        for i in range(ne):
+            X = KO[i] if k <= i else UO[i]
+            for r in range(3):
+                o0, o1, o2 = Om[k, 0, r], Om[k, 1, r], Om[k, 2, r]
+                for c in range(3):
+                    H[3 * k + r, 3 * i + c] -= o0 * X[0, c] + o1 * X[1, c] + o2 * X[2, c]
+        for r in range(3):
+            for c in range(3):
+                H[3 * k + r, 3 * k + c] -= own[k, r, c]
+    if gi >= 0:
+        e3 = np.array([0.0, 0.0, 1.0])
+        Ke3 = K @ e3
+        Ue3 = KU @ e3
+        for k in range(ne):
+            col = Om[k].T @ Ue3                 # element k lies after g in the chain
+            row = Om[k].T @ (K.T @ e3)          # g's gradient e3 . mu, through mu only
+            for r in range(3):
+                H[3 * k + r, gi] -= col[r]
+                H[gi, 3 * k + r] -= row[r]
+        H[gi, gi] -= Ke3[2]
+    if Ti >= 0:
+        gp = np.empty(nz)
+        gm = np.empty(nz)
+        zz = z.copy()
+        zz[Ti] = z[Ti] + eps
+        energy_grad(zz, lens, k0e, a, b, Mn, gp)
+        _, Ap = constraint(zz, lens, Ti, Tf, gi, gf, gs, True, turns)
+        zz[Ti] = z[Ti] - eps
+        energy_grad(zz, lens, k0e, a, b, Mn, gm)
+        _, Am = constraint(zz, lens, Ti, Tf, gi, gf, gs, True, turns)
+        for r in range(nz):
+            lp = gp[r] - (lam[0] * Ap[0, r] + lam[1] * Ap[1, r] + lam[2] * Ap[2, r])
+            lm = gm[r] - (lam[0] * Am[0, r] + lam[1] * Am[1, r] + lam[2] * Am[2, r])
+            H[r, Ti] = (lp - lm) / (2.0 * eps)
+            H[Ti, r] = H[r, Ti]
     return H
 
 
