@@ -60,15 +60,21 @@ def _rotmat(q, R):
 @njit(cache=True)
 def _right_jacobian(v, Jr):
     """Jr = I - c1 [v]x + c2 [v]x^2, the right Jacobian of the rotation exponential."""
-    th2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
-    th = math.sqrt(th2)
+    th = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    _right_jacobian_half(v, th, math.sin(0.5 * th), math.cos(0.5 * th), Jr)
+
+
+@njit(cache=True)
+def _right_jacobian_half(v, th, sh, ch, Jr):
+    """_right_jacobian(v) from |v| and the sine and cosine of |v|/2 (known from the
+    rotation's quaternion): 1 - cos |v| = 2 sh^2, sin |v| = 2 sh ch."""
+    th2 = th * th
     if th < 1e-6:
         c1, c2 = 0.5 - th2 / 24.0, 1.0 / 6.0 - th2 / 120.0
     else:
-        c1 = (1.0 - math.cos(th)) / th2
-        c2 = (th - math.sin(th)) / (th2 * th)
+        c1 = 2.0 * sh * sh / th2
+        c2 = (th - 2.0 * sh * ch) / (th2 * th)
     x, y, z = v[0], v[1], v[2]
-    # [v]x^2 = v v^T - th2 I
     Jr[0, 0] = 1.0 + c2 * (x * x - th2)
     Jr[1, 1] = 1.0 + c2 * (y * y - th2)
     Jr[2, 2] = 1.0 + c2 * (z * z - th2)
@@ -112,11 +118,18 @@ def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac, tu
     Q[0, 0], Q[0, 1], Q[0, 2], Q[0, 3] = math.cos(0.5 * g), 0.0, 0.0, math.sin(0.5 * g)
     e = np.empty(4)
     v = np.empty(3)
+    half = np.empty((ne if with_jac else 0, 3))     # |v|, sin |v|/2, cos |v|/2 per element
     for i in range(ne):
         for c in range(3):
             v[c] = TWO_PI * lens[i] * z[3 * i + c]
-        _qexp(v, e)
+        th = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        sh, ch = math.sin(0.5 * th), math.cos(0.5 * th)
+        e[0] = ch
+        f = 0.5 if th < 1e-8 else sh / th
+        e[1], e[2], e[3] = f * v[0], f * v[1], f * v[2]
         _qmul(Q[i], e, Q[i + 1])
+        if with_jac:
+            half[i, 0], half[i, 1], half[i, 2] = th, sh, ch
     qt, dqt = _target(T, turns)
     C = np.empty(3)
     _mismatch(qt, Q[ne], C)
@@ -143,7 +156,7 @@ def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac, tu
             for c in range(3):
                 v[c] = w * z[3 * i + c]
             _rotmat(Q[i + 1], R)
-            _right_jacobian(v, Jr)
+            _right_jacobian_half(v, half[i, 0], half[i, 1], half[i, 2], Jr)
             for r in range(3):
                 for c in range(3):
                     DR[r, c] = D[r, 0] * R[0, c] + D[r, 1] * R[1, c] + D[r, 2] * R[2, c]
