@@ -38,15 +38,15 @@ def ranges(df: pd.DataFrame) -> pd.DataFrame:
     for (state, load), g in df.groupby(["state", "load"], sort=False):
         g = g.sort_values("kn")
         cur = None
-        for _, r in g.iterrows():
-            out = (r.final_state, normalize_contact(r.edge_contact))
+        for kn, final, contact in zip(g.kn.tolist(), g.final_state.tolist(), g.edge_contact.tolist()):
+            out = (final, normalize_contact(contact))
             if cur is not None and out == cur["key"]:
-                cur["kn_max"] = r.kn
+                cur["kn_max"] = kn
                 cur["n_points"] += 1
             else:
                 if cur is not None:
                     rows.append(cur)
-                cur = {"key": out, "state": state, "load": load, "kn_min": r.kn, "kn_max": r.kn,
+                cur = {"key": out, "state": state, "load": load, "kn_min": kn, "kn_max": kn,
                        "final_state": out[0], "edge_contact": out[1], "n_points": 1}
         if cur is not None:
             rows.append(cur)

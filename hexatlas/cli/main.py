@@ -106,12 +106,22 @@ def _human_summary(s, out) -> str:
 
 
 class _Progress:
-    """A tqdm bar that moves per point: done/total, ETA and counts per outcome."""
+    """A tqdm bar that moves per point: done/total, ETA and counts per outcome.
 
-    def __init__(self, quiet: bool, desc: str):
+    preload: a module imported in a background thread once the first point has come back
+    (the figure modules, ~0.7 s of matplotlib import): the workers are running by then (the
+    pool forks them when the points are submitted, before any returns), and this process
+    only waits for them, so the import overlaps the sweep instead of following it."""
+
+    def __init__(self, quiet: bool, desc: str, preload: str | None = None):
         self.quiet, self.desc, self.bar, self.counts = quiet, desc, None, {}
+        self.preload = preload
 
     def __call__(self, row, done, total):
+        if row is not None and self.preload is not None:
+            import threading
+            threading.Thread(target=_import_quietly, args=(self.preload,), daemon=True).start()
+            self.preload = None
         if self.quiet:
             return
         if self.bar is None:
@@ -129,6 +139,15 @@ class _Progress:
     def close(self):
         if self.bar is not None:
             self.bar.close()
+
+
+def _import_quietly(name):
+    """Import a module, ignoring any failure (the later import in the main thread reports it)."""
+    import importlib
+    try:
+        importlib.import_module(name)
+    except Exception:                  # noqa: BLE001 - reported where the module is used
+        pass
 
 
 def _load_spec(path):
@@ -152,11 +171,13 @@ def _scheduler(ctx, param, value):
     return value
 
 
-def _do_sweep(spec, out, jobs, scheduler, force, quiet, retry_unresolved=False):
+def _do_sweep(spec, out, jobs, scheduler, force, quiet, retry_unresolved=False, figures=False):
     from ..atlas.files import DirectoryBusy
     from ..atlas.sweep import MissingDependency, PointError, SchedulerError, run_sweep
     make_out_dir(out)
-    bar = _Progress(quiet, spec.name)
+    preload = None if not figures else ("hexatlas.figures.plots" if spec.axis is None
+                                        else "hexatlas.figures.design_map")
+    bar = _Progress(quiet, spec.name, preload)
     try:
         df = run_sweep(spec, out, jobs=jobs, scheduler=scheduler, force=force, progress=bar,
                        retry_unresolved=retry_unresolved)
@@ -188,7 +209,7 @@ def _tables_and_map(spec, df, out, jobs=None):
     atomic_write(out / "ranges.md", ranges_markdown(rg, f"Transition ranges: {spec.name}", note) + "\n"
                  + symmetry_breaking_markdown(df))
     plot_phase_map(df, [out / "phase_map.png", out / "phase_map.svg"], out / "points", spec.ring,
-                   title=f"Transition states under corner and edge bend ({spec.name})")
+                   title=f"Transition states under corner and edge bend ({spec.name})", rg=rg)
     return rg
 
 
@@ -244,7 +265,7 @@ def sweep(spec, jobs, out, scheduler, force, retry_unresolved, tables, quiet):
     sp = _load_spec(spec)
     out = out or Path("outputs") / sp.name
     t0 = time.perf_counter()
-    df = _do_sweep(sp, out, jobs, scheduler, force, quiet, retry_unresolved)
+    df = _do_sweep(sp, out, jobs, scheduler, force, quiet, retry_unresolved, figures=tables)
     if tables:
         _tables_and_map(sp, df, out, jobs)
     if not quiet:
@@ -268,7 +289,7 @@ def atlas(spec, jobs, out, scheduler, force, retry_unresolved, quiet):
     sp = _load_spec(spec)
     out = out or Path("outputs") / sp.name
     t0 = time.perf_counter()
-    df = _do_sweep(sp, out, jobs, scheduler, force, quiet, retry_unresolved)
+    df = _do_sweep(sp, out, jobs, scheduler, force, quiet, retry_unresolved, figures=True)
     rg = _tables_and_map(sp, df, out, jobs)
     if not quiet:
         click.echo(_sweep_report(df, out, time.perf_counter() - t0))

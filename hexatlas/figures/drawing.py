@@ -18,6 +18,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.colors as mcolors  # noqa: E402
+import matplotlib.transforms as mtransforms  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -140,12 +141,53 @@ def draw_ring(ax, P, loaded=None, view="top", color="k", lw=1.3, lim=None, ms=3.
     ax.set_axis_off()
 
 
+class _FitInBox(mtransforms.Affine2DBase):
+    """Points of the rectangle `data` (x0, y0, w, h) to display coordinates, scaled alike in
+    x and y (equal aspect) and centred in the display box `box` (a TransformedBbox, which
+    follows its axes through layout changes)."""
+
+    def __init__(self, box, data):
+        super().__init__()
+        self._box, self._data = box, data
+        self.set_children(box)
+        self._mtx = None
+
+    def get_matrix(self):
+        if self._invalid or self._mtx is None:
+            b = self._box
+            x0, y0, w, h = self._data
+            scale = min(b.width / w, b.height / h)
+            cx, cy = b.x0 + 0.5 * b.width, b.y0 + 0.5 * b.height
+            self._mtx = np.array([[scale, 0.0, cx - scale * (x0 + 0.5 * w)],
+                                  [0.0, scale, cy - scale * (y0 + 0.5 * h)], [0.0, 0.0, 1.0]])
+            self._inverted = None
+            self._invalid = 0
+        return self._mtx
+
+
 def inset_ring(ax, bounds, P, loaded=None, color="k", lw=0.9, data_coords=False, ms=3.5):
-    """A small top view of a ring in an inset of `ax` at bounds (x0, y0, w, h), in axes
-    (or, with data_coords, data) coordinates."""
-    ins = ax.inset_axes(bounds, transform=ax.transData if data_coords else None)
-    draw_ring(ins, P, loaded, "top", color=color, lw=lw, ms=ms)
-    return ins
+    """A small top view of a ring at bounds (x0, y0, w, h) of `ax`, in axes (or, with
+    data_coords, data) coordinates: the ring fitted into that box with equal aspect and a
+    5 % margin, as an inset axes would show it.  Drawn on `ax` itself through a transform
+    (an inset axes per drawing cost a phase map ~40 % of its time)."""
+    Q = np.vstack([P, P[:1]])
+    u, v = project(Q, "top")
+    pts = [np.column_stack([u, v])]
+    if loaded is not None and len(loaded):
+        lu, lv = project(np.asarray(loaded), "top")
+        pts.append(np.column_stack([lu, lv]))
+    allp = np.vstack(pts)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    span = np.maximum(hi - lo, 1e-12)
+    lo, span = lo - 0.05 * span, 1.1 * span                 # matplotlib's default margins
+    box = mtransforms.TransformedBbox(mtransforms.Bbox.from_bounds(*bounds),
+                                      ax.transData if data_coords else ax.transAxes)
+    tr = _FitInBox(box, (lo[0], lo[1], span[0], span[1]))
+    lines = ax.plot(u, v, color=color, lw=lw, solid_capstyle="round", transform=tr, clip_on=False)
+    if len(pts) > 1:
+        lines += ax.plot(pts[1][:, 0], pts[1][:, 1], "o", color=LOAD_COLOR, ms=ms, zorder=5, mec="white",
+                         mew=0.5, transform=tr, clip_on=False)
+    return lines
 
 
 # ----------------------------------------------------------------------------- paths

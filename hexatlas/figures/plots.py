@@ -76,13 +76,14 @@ def _inset(ax, xc, yc, w, h, P, loaded=None, color="k"):
                       ms=4.5)
 
 
-def plot_phase_map(df, paths: list, points_dir=None, ring=None, title=None):
+def plot_phase_map(df, paths: list, points_dir=None, ring=None, title=None, rg=None):
     """Phase map of a sweep table: one panel per state, a row per load, a coloured band
     per outcome along kn, snap regions hatched, the initial state with its loading points
     at the left of each row and a small drawing of each band's final shape.
 
     df : the sweep's transitions table; paths : files to write (.png, .svg)
     points_dir : DIR/points of the sweep (final shapes are read from there)
+    rg : the table's ranges (atlas.tables.ranges(df)) when the caller has them
     """
     import pandas as pd
     from matplotlib.patches import Patch
@@ -90,7 +91,7 @@ def plot_phase_map(df, paths: list, points_dir=None, ring=None, title=None):
     from ..atlas.tables import normalize_contact, outcome_label, ranges
     ring = ring or Ring()
     states = list(dict.fromkeys(df.state))
-    rg = ranges(df)
+    rg = ranges(df) if rg is None else rg
     fig, axes = plt.subplots(len(states), 1, figsize=(11, 2.55 * len(states)), squeeze=False)
     handles = {}
     for ax, state in zip(axes[:, 0], states):
