@@ -124,9 +124,10 @@ def compute_point(task: Task, files: str = "all") -> dict:
     return {"summary": s, "files": texts, "summary_text": json_text({**s, "files": sizes})}
 
 
-def store_point(out: Path, task: Task, result: dict) -> dict:
+def store_point(out: Path, task: Task, result: dict, stored: dict | None = None) -> dict:
     """Write a computed point under out/points/<name>/ (summary.json last, with the size
-    of every file); returns its row."""
+    of every file); returns its row.  stored: a dict that receives the summary as written,
+    under the task's key (the sweep's table is then built without reading it back)."""
     from .output import json_text
     got = result["summary"].get("task", {}).get("key")
     if got != task.key():
@@ -152,6 +153,8 @@ def store_point(out: Path, task: Task, result: dict) -> dict:
     # or names a file of another size is recomputed; an fsync per point (~1-7 ms) made the
     # parent the bottleneck of a pool run
     atomic_write(d / "summary.json", text if text is not None else json_text(s), durable=False)
+    if stored is not None:
+        stored[task.key()] = s
     return _row(task, s)
 
 
@@ -205,13 +208,15 @@ def pending_tasks(spec: SweepSpec, out: Path, force: bool = False,
     return todo
 
 
-def collect(spec: SweepSpec, out: Path, with_seconds: bool = False):
+def collect(spec: SweepSpec, out: Path, with_seconds: bool = False, stored: dict | None = None):
     """The table of every finished point of `spec` in `out`, in spec order (with a
-    `seconds` column if with_seconds)."""
+    `seconds` column if with_seconds).  stored: summaries this process has just written
+    (store_point's), used instead of reading them back."""
     import pandas as pd
     rows = []
+    stored = stored or {}
     for task in spec.tasks():
-        s = _read_summary(Path(out), task)
+        s = stored.get(task.key()) or _read_summary(Path(out), task)
         if s is not None:
             r = _row(task, s)
             if with_seconds:
@@ -220,9 +225,9 @@ def collect(spec: SweepSpec, out: Path, with_seconds: bool = False):
     return pd.DataFrame(rows, columns=columns(spec) + ["seconds"] * with_seconds)
 
 
-def write_transitions(spec: SweepSpec, out: Path):
+def write_transitions(spec: SweepSpec, out: Path, stored: dict | None = None):
     """DIR/transitions.csv (byte-stable for the same results) and DIR/timings.csv."""
-    df = collect(spec, out, with_seconds=True)
+    df = collect(spec, out, with_seconds=True, stored=stored)
     cols = columns(spec)
     atomic_write(Path(out) / "transitions.csv",
                  df[cols].to_csv(index=False, float_format="%.10g", lineterminator="\n"))
@@ -263,20 +268,21 @@ def run_sweep(spec: SweepSpec, out: Path, jobs: int | None = None, scheduler: st
         if progress is not None:
             progress(None, done, total)
         files = spec.point_files
+        stored = {}
         try:
             if scheduler:
-                _run_dask(todo, out, scheduler, progress, done, total, files)
+                _run_dask(todo, out, scheduler, progress, done, total, files, stored)
             elif (jobs or os.cpu_count() or 1) <= 1 or len(todo) <= 1:
-                _drain(((_InProcess(t, files), t) for t in todo), out, progress, done, total)
+                _drain(((_InProcess(t, files), t) for t in todo), out, progress, done, total, stored)
             else:
-                _run_pool(todo, out, jobs or os.cpu_count(), progress, done, total, files)
+                _run_pool(todo, out, jobs or os.cpu_count(), progress, done, total, files, stored)
         except BaseException:
             try:
-                write_transitions(spec, out)       # the finished points, for the record
+                write_transitions(spec, out, stored)       # the finished points, for the record
             except OSError:
                 pass             # the error that stopped the sweep is the one to report
             raise
-        return write_transitions(spec, out)
+        return write_transitions(spec, out, stored)
 
 
 def _interleave(todo):
@@ -294,14 +300,14 @@ class _InProcess:
         return compute_point(self.task, self.files)
 
 
-def _drain(futures, out, progress, done, total):
+def _drain(futures, out, progress, done, total, stored=None):
     """Store each finished point (futures mapped to their task, in completion order)."""
     for f, task in futures:
         try:
             res = f.result()
         except Exception as exc:
             raise PointError(task, exc) from exc
-        row = store_point(out, task, res)
+        row = store_point(out, task, res, stored)
         done += 1
         if progress is not None:
             progress(row, done, total)
@@ -352,14 +358,14 @@ def _pool(jobs):
     return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
 
 
-def _run_pool(todo, out, jobs, progress, done, total, files="all"):
+def _run_pool(todo, out, jobs, progress, done, total, files="all", stored=None):
     # BLAS threads are limited by hexatlas' import (before numpy) in every worker
     ex = _pool(jobs)
     try:
         futs = {ex.submit(run_chunk, piece, files): piece for piece in chunks(_interleave(todo), jobs)}
         for f in as_completed(futs):
             for task, res in _results(futs[f], f.result()):
-                row = store_point(out, task, res)
+                row = store_point(out, task, res, stored)
                 done += 1
                 if progress is not None:
                     progress(row, done, total)
@@ -393,7 +399,7 @@ class MissingDependency(RuntimeError):
     """An optional dependency is not installed; the message names the extra to install."""
 
 
-def _run_dask(todo, out, address, progress, done, total, files="all"):
+def _run_dask(todo, out, address, progress, done, total, files="all", stored=None):
     try:
         from distributed import Client, as_completed as das_completed
     except ImportError:
@@ -407,7 +413,7 @@ def _run_dask(todo, out, address, progress, done, total, files="all"):
         futs = client.map(compute_point, todo, files=files, pure=False)
         task_of = {f.key: t for f, t in zip(futs, todo)}
         try:
-            _drain(((f, task_of[f.key]) for f in das_completed(futs)), out, progress, done, total)
+            _drain(((f, task_of[f.key]) for f in das_completed(futs)), out, progress, done, total, stored)
         except BaseException:
             client.cancel(futs)
             raise
