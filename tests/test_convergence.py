@@ -60,8 +60,10 @@ def test_error_estimate_bounds_actual_error(refinement, tol):
     """Transition.error_estimates['barrier'] = |Q_n - Q_2n| is at least the actual error of
     the barrier against the n = 16 reference (actual <= 2 x estimate + 1e-13), and the
     reported figures meet the requested relative tolerance."""
+    from hexatlas.engine.states import RESOLUTION_FACTOR
     t = transition("star", "corner", 1 / 3, tol=tol, snaps=False)
-    assert t.n == steps_for_tolerance(tol)
+    # the a-priori resolution met the tolerance: no refinement
+    assert t.refinements == 0 and t.n == math.ceil(steps_for_tolerance(tol) * RESOLUTION_FACTOR["star"])
     ref = refinement[N_REF]
     est = t.error_estimates["barrier"]
     actual = abs(t.barrier - ref["barrier"])
