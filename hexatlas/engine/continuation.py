@@ -288,7 +288,7 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
         A = pts[-1]
         xp, cons = on_hyperplane(A.x, A.tangent, h)
         try:
-            xb, H, J, M, dM, U, it = _correct(f, xp, cons, opts, _curved_guess(pts, xp, h))
+            xb, H, J, M, dM, U, it = newton(f, xp, cons, opts)
             tb, sb = tangent_and_sign(J, A.tangent)
             turn = math.acos(max(-1.0, min(1.0, float(tb @ A.tangent))))
             if turn > opts.max_turn:
@@ -338,33 +338,6 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
     return RawPath(pts, events, status, message, f.iterations, f.evaluations, rejected, unlocated)
 
 
-def _curved_guess(pts, xp, h):
-    """Newton's starting point for the step of length h from the last point A of `pts`:
-    the tangent predictor xp bent by the path's curvature, estimated from the turn of the
-    tangent over the previous step, (t_A - t_prev) / h_prev (second order in h where the
-    tangent predictor is first order; None on the first step).  The step stays on the
-    hyperplane of xp and its control measures the tangent predictor's error, so the points
-    are the same as from xp, found in fewer iterations."""
-    if len(pts) < 2:
-        return None
-    A, P = pts[-1], pts[-2]
-    hp = A.arclength - P.arclength
-    if not hp > 0:
-        return None
-    return xp + (0.5 * h * h / hp) * (A.tangent - P.tangent)
-
-
-def _correct(f, xp, cons, opts, guess):
-    """newton(f, guess, cons) for a step's corrector, from xp when that fails (or no
-    guess): the curved guess saves iterations, never a step."""
-    if guess is not None:
-        try:
-            return newton(f, guess, cons, opts)
-        except ConvergenceError:
-            pass
-    return newton(f, xp, cons, opts)
-
-
 def _events_between(f, A, B, h, opts, T_min=0.0, unlocated=None):
     """Events in the step A -> B, each solved for, sorted by arclength.  An event whose
     function changes sign but which cannot be solved for is appended to `unlocated` as
@@ -411,6 +384,16 @@ def point_on_step(f, A, s, opts, x_guess=None, constraint=None):
     return PathPoint(x, t, M, dM, U, A.arclength + _dist(x, A.x), it)
 
 
+def _on_step(f, A, B, h, s, opts):
+    """point_on_step(f, A, s) started from the chord A -> B at s (on the same hyperplane,
+    and closer to the path than A's tangent where the step bends, as next to a pair of
+    folds), or from A's tangent when that fails."""
+    try:
+        return point_on_step(f, A, s, opts, A.x + (s / h) * (B.x - A.x))
+    except ConvergenceError:
+        return point_on_step(f, A, s, opts)
+
+
 def _locate(f, A, B, h, g, kind, opts, T_min=0.0):
     """Solve g = 0 between A and B.  T-events and M = 0 are solved directly by Newton
     with the event as the extra equation; folds and maxima of M by the Illinois method
@@ -437,7 +420,7 @@ def _locate(f, A, B, h, g, kind, opts, T_min=0.0):
         if not (min(sa, sb) < s < max(sa, sb)):
             s = 0.5 * (sa + sb)
         try:
-            P = point_on_step(f, A, s, opts)
+            P = _on_step(f, A, B, h, s, opts)
         except ConvergenceError:
             return None
         fs = g(P)
