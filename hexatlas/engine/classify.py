@@ -176,34 +176,50 @@ def node_gaps(P, separation: float = OVERLAP_SEPARATION):
 
 
 @njit(cache=True)
+def _arclength(ls):
+    """(s, total): the arclength at each node of a closed polyline with segment lengths ls."""
+    s = np.empty(ls.shape[0])
+    acc = 0.0
+    for i in range(ls.shape[0]):
+        s[i] = acc
+        acc += ls[i]
+    return s, acc
+
+
+@njit(cache=True)
+def _apart(s, ls, total, a, j):
+    """How far node a lies from the middle of segment j along the closed rod."""
+    sep = abs(s[a] - (s[j] + 0.5 * ls[j]))
+    return total - sep if total - sep < sep else sep
+
+
+@njit(cache=True)
+def _segment_distance2(P, seg, a, j):
+    """Squared distance of node a to segment j (clamped projection)."""
+    w0, w1, w2 = P[a, 0] - P[j, 0], P[a, 1] - P[j, 1], P[a, 2] - P[j, 2]
+    uu = max(seg[j, 0] * seg[j, 0] + seg[j, 1] * seg[j, 1] + seg[j, 2] * seg[j, 2], 1e-300)
+    t = (w0 * seg[j, 0] + w1 * seg[j, 1] + w2 * seg[j, 2]) / uu
+    t = min(max(t, 0.0), 1.0)
+    r0, r1, r2 = w0 - t * seg[j, 0], w1 - t * seg[j, 1], w2 - t * seg[j, 2]
+    return r0 * r0 + r1 * r1 + r2 * r2
+
+
+@njit(cache=True)
 def _node_gaps(P, seg, ls, separation):
     """The point-to-segment distances of node_gaps (clamped projection), compiled."""
     n = P.shape[0]
-    s = np.empty(n)
-    acc = 0.0
-    for i in range(n):
-        s[i] = acc
-        acc += ls[i]
-    total = acc
+    s, total = _arclength(ls)
     gaps = np.empty(n)
     for a in range(n):
         best = np.inf
         for j in range(n):
-            sep = abs(s[a] - (s[j] + 0.5 * ls[j]))
-            if total - sep < sep:
-                sep = total - sep
-            if sep < separation:
+            if _apart(s, ls, total, a, j) < separation:
                 continue
             w0, w1, w2 = P[a, 0] - P[j, 0], P[a, 1] - P[j, 1], P[a, 2] - P[j, 2]
-            ww = w0 * w0 + w1 * w1 + w2 * w2
             reach = math.sqrt(best) + ls[j]
-            if ww > reach * reach:          # the whole segment lies farther than the best
+            if w0 * w0 + w1 * w1 + w2 * w2 > reach * reach:   # the segment lies beyond the best
                 continue
-            uu = max(seg[j, 0] * seg[j, 0] + seg[j, 1] * seg[j, 1] + seg[j, 2] * seg[j, 2], 1e-300)
-            t = (w0 * seg[j, 0] + w1 * seg[j, 1] + w2 * seg[j, 2]) / uu
-            t = min(max(t, 0.0), 1.0)
-            r0, r1, r2 = w0 - t * seg[j, 0], w1 - t * seg[j, 1], w2 - t * seg[j, 2]
-            d = r0 * r0 + r1 * r1 + r2 * r2
+            d = _segment_distance2(P, seg, a, j)
             if d < best:
                 best = d
         gaps[a] = math.sqrt(best)
@@ -239,12 +255,7 @@ def _within(P, seg, ls, uv, mid, separation, radius):
     segments whose midpoints (mid, in plane coordinates) share a grid cell, or a
     neighbouring one, with the node (uv)."""
     n = P.shape[0]
-    s = np.empty(n)
-    acc = 0.0
-    for i in range(n):
-        s[i] = acc
-        acc += ls[i]
-    total = acc
+    s, total = _arclength(ls)
     cell = radius + 0.5 * ls.max()
     u0, v0 = min(uv[:, 0].min(), mid[:, 0].min()), min(uv[:, 1].min(), mid[:, 1].min())
     nu = int((max(uv[:, 0].max(), mid[:, 0].max()) - u0) / cell) + 1
@@ -279,17 +290,9 @@ def _within(P, seg, ls, uv, mid, separation, radius):
                 c = iu * nv + iv
                 for k in range(start[c], start[c + 1]):
                     j = order[k]
-                    sep = abs(s[a] - (s[j] + 0.5 * ls[j]))
-                    if total - sep < sep:
-                        sep = total - sep
-                    if sep < separation:
+                    if _apart(s, ls, total, a, j) < separation:
                         continue
-                    w0, w1, w2 = P[a, 0] - P[j, 0], P[a, 1] - P[j, 1], P[a, 2] - P[j, 2]
-                    uu = max(seg[j, 0] * seg[j, 0] + seg[j, 1] * seg[j, 1] + seg[j, 2] * seg[j, 2], 1e-300)
-                    t = (w0 * seg[j, 0] + w1 * seg[j, 1] + w2 * seg[j, 2]) / uu
-                    t = min(max(t, 0.0), 1.0)
-                    r0, r1, r2 = w0 - t * seg[j, 0], w1 - t * seg[j, 1], w2 - t * seg[j, 2]
-                    if math.sqrt(r0 * r0 + r1 * r1 + r2 * r2) < radius:
+                    if math.sqrt(_segment_distance2(P, seg, a, j)) < radius:
                         hit = True
                         break
                 if hit:

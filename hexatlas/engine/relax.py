@@ -105,20 +105,26 @@ def _mismatch(qt, q, out):
 
 
 @njit(cache=True)
-def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac, turns=1.0):
-    """C (3,) and, if with_jac, dC/dz (3, nz).  T_index/g_index < 0: that value is fixed.
-    turns: the planar quarter's turning in quarter turns (bvp.target_quaternion)."""
-    ne = lens.shape[0]
-    nz = z.shape[0]
+def _angles(z, T_index, T_fixed, g_index, g_fixed, g_sign):
+    """(T, g) of the discrete rod z: from z where their index is >= 0, else fixed (g tied to
+    T by g_sign when g_sign is not 0)."""
     T = z[T_index] if T_index >= 0 else T_fixed
     g = z[g_index] if g_index >= 0 else g_fixed
     if g_index < 0 and g_sign != 0.0:
         g = g_sign * T
+    return T, g
+
+
+@njit(cache=True)
+def _frames(z, lens, g, half):
+    """The frames Q (ne + 1, 4) along the chain Q0 exp(v_0) exp(v_1) ..., Q0 the turn by g
+    about E3, v_i = 2 pi l_i z_i; when `half` has a row per element it receives |v_i| and
+    the sine and cosine of |v_i| / 2."""
+    ne = lens.shape[0]
     Q = np.empty((ne + 1, 4))
     Q[0, 0], Q[0, 1], Q[0, 2], Q[0, 3] = math.cos(0.5 * g), 0.0, 0.0, math.sin(0.5 * g)
     e = np.empty(4)
     v = np.empty(3)
-    half = np.empty((ne if with_jac else 0, 3))     # |v|, sin |v|/2, cos |v|/2 per element
     for i in range(ne):
         for c in range(3):
             v[c] = TWO_PI * lens[i] * z[3 * i + c]
@@ -128,8 +134,21 @@ def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac, tu
         f = 0.5 if th < 1e-8 else sh / th
         e[1], e[2], e[3] = f * v[0], f * v[1], f * v[2]
         _qmul(Q[i], e, Q[i + 1])
-        if with_jac:
+        if half.shape[0] == ne:
             half[i, 0], half[i, 1], half[i, 2] = th, sh, ch
+    return Q
+
+
+@njit(cache=True)
+def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac, turns=1.0):
+    """C (3,) and, if with_jac, dC/dz (3, nz).  T_index/g_index < 0: that value is fixed.
+    turns: the planar quarter's turning in quarter turns (bvp.target_quaternion)."""
+    ne = lens.shape[0]
+    nz = z.shape[0]
+    T, g = _angles(z, T_index, T_fixed, g_index, g_fixed, g_sign)
+    half = np.empty((ne if with_jac else 0, 3))     # |v|, sin |v|/2, cos |v|/2 per element
+    Q = _frames(z, lens, g, half)
+    v = np.empty(3)
     qt, dqt = _target(T, turns)
     C = np.empty(3)
     _mismatch(qt, Q[ne], C)
@@ -282,26 +301,35 @@ def relax_kernel(z, minv, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, step, beta, g
 
 
 @njit(cache=True)
+def _hessian_column(z, j, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, turns, out):
+    """Column j of the Hessian of E(z) - lam . C(z) into out: the central difference of
+    the exact gradient with step eps."""
+    nz = z.shape[0]
+    gp = np.empty(nz)
+    gm = np.empty(nz)
+    zz = z.copy()
+    zz[j] = z[j] + eps
+    energy_grad(zz, lens, k0e, a, b, Mn, gp)
+    _, Ap = constraint(zz, lens, Ti, Tf, gi, gf, gs, True, turns)
+    zz[j] = z[j] - eps
+    energy_grad(zz, lens, k0e, a, b, Mn, gm)
+    _, Am = constraint(zz, lens, Ti, Tf, gi, gf, gs, True, turns)
+    for i in range(nz):
+        lp = gp[i] - (lam[0] * Ap[0, i] + lam[1] * Ap[1, i] + lam[2] * Ap[2, i])
+        lm = gm[i] - (lam[0] * Am[0, i] + lam[1] * Am[1, i] + lam[2] * Am[2, i])
+        out[i] = (lp - lm) / (2.0 * eps)
+
+
+@njit(cache=True)
 def lagrangian_hessian_fd(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, turns=1.0):
     """Central-difference Hessian of E(z) - lam . C(z) (exact gradients differenced): the
     reference `lagrangian_hessian` is checked against."""
     nz = z.shape[0]
     H = np.empty((nz, nz))
-    gp = np.empty(nz)
-    gm = np.empty(nz)
-    zz = z.copy()
+    col = np.empty(nz)
     for j in range(nz):
-        zz[j] = z[j] + eps
-        energy_grad(zz, lens, k0e, a, b, Mn, gp)
-        _, Ap = constraint(zz, lens, Ti, Tf, gi, gf, gs, True, turns)
-        zz[j] = z[j] - eps
-        energy_grad(zz, lens, k0e, a, b, Mn, gm)
-        _, Am = constraint(zz, lens, Ti, Tf, gi, gf, gs, True, turns)
-        zz[j] = z[j]
-        for i in range(nz):
-            lp = gp[i] - (lam[0] * Ap[0, i] + lam[1] * Ap[1, i] + lam[2] * Ap[2, i])
-            lm = gm[i] - (lam[0] * Am[0, i] + lam[1] * Am[1, i] + lam[2] * Am[2, i])
-            H[i, j] = (lp - lm) / (2.0 * eps)
+        _hessian_column(z, j, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, turns, col)
+        H[:, j] = col
     return H
 
 
@@ -341,19 +369,10 @@ def lagrangian_hessian(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, tur
     quadratic in the curvatures: its Hessian is diagonal."""
     ne = lens.shape[0]
     nz = z.shape[0]
-    T = z[Ti] if Ti >= 0 else Tf
-    g = z[gi] if gi >= 0 else gf
-    if gi < 0 and gs != 0.0:
-        g = gs * T
-    Q = np.empty((ne + 1, 4))
-    Q[0, 0], Q[0, 1], Q[0, 2], Q[0, 3] = math.cos(0.5 * g), 0.0, 0.0, math.sin(0.5 * g)
+    T, g = _angles(z, Ti, Tf, gi, gf, gs)
+    Q = _frames(z, lens, g, np.empty((0, 3)))
     e = np.empty(4)
     v = np.empty(3)
-    for i in range(ne):
-        for c in range(3):
-            v[c] = TWO_PI * lens[i] * z[3 * i + c]
-        _qexp(v, e)
-        _qmul(Q[i], e, Q[i + 1])
     qt, _ = _target(T, turns)
     q = Q[ne]
     mu = np.empty(3)
@@ -441,20 +460,11 @@ def lagrangian_hessian(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, tur
                 H[gi, 3 * k + r] -= row[r]
         H[gi, gi] -= Ke3[2]
     if Ti >= 0:
-        gp = np.empty(nz)
-        gm = np.empty(nz)
-        zz = z.copy()
-        zz[Ti] = z[Ti] + eps
-        energy_grad(zz, lens, k0e, a, b, Mn, gp)
-        _, Ap = constraint(zz, lens, Ti, Tf, gi, gf, gs, True, turns)
-        zz[Ti] = z[Ti] - eps
-        energy_grad(zz, lens, k0e, a, b, Mn, gm)
-        _, Am = constraint(zz, lens, Ti, Tf, gi, gf, gs, True, turns)
+        col = np.empty(nz)
+        _hessian_column(z, Ti, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, turns, col)
         for r in range(nz):
-            lp = gp[r] - (lam[0] * Ap[0, r] + lam[1] * Ap[1, r] + lam[2] * Ap[2, r])
-            lm = gm[r] - (lam[0] * Am[0, r] + lam[1] * Am[1, r] + lam[2] * Am[2, r])
-            H[r, Ti] = (lp - lm) / (2.0 * eps)
-            H[Ti, r] = H[r, Ti]
+            H[r, Ti] = col[r]
+            H[Ti, r] = col[r]
     return H
 
 
