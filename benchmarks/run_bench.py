@@ -17,7 +17,10 @@ NTST = 80.  Times are wall-clock seconds on this machine, in this one run:
 * scipy: one natural-parameter continuation per tolerance (scipy_model.run_scipy).
 
 Every method is timed twice (repetition 1 and 2; AUTO's NTST 40/80 and scipy's finest
-tolerance once, to stay within the time budget); summary.md reports the spread.
+tolerance once, to stay within the time budget); summary.md reports the spread.  hexatlas's
+repetition 2 runs after the other methods, so that its two repetitions sample different
+stretches of the run, and a fixed pure-Python loop timed between the blocks (the speed
+probe) shows how fast the host was in each.
 """
 from __future__ import annotations
 
@@ -76,30 +79,58 @@ def jit_compile_seconds(cold=False):
 
 
 # ----------------------------------------------------------------------------- hexatlas
-def bench_hexatlas(refs, rows, compile_s):
+def _time_hexatlas(p, tol, kw):
+    """(median of HEX_REPS runs after one warm-up, the last Transition)."""
     import hexatlas
+    t = hexatlas.transition(*p, tol=tol, **kw)          # warm-up
+    ts = []
+    for _ in range(HEX_REPS):
+        t0 = time.perf_counter()
+        t = hexatlas.transition(*p, tol=tol, **kw)
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts), t
+
+
+def bench_hexatlas(refs, rows, compile_s):
+    """Repetition 1 of every hexatlas setting (repetition 2: hexatlas_rep2, after the
+    other methods, so that the two sample different stretches of the run)."""
     for p in PATHS:
         for bare in (False, True):
             kw = dict(snaps=False, estimate_error=False) if bare else {}
             for tol in HEX_TOLS:
                 try:
-                    t = hexatlas.transition(*p, tol=tol, **kw)          # warm-up
-                    reps = []
-                    for rep in range(2):
-                        ts = []
-                        for _ in range(HEX_REPS):
-                            t0 = time.perf_counter()
-                            t = hexatlas.transition(*p, tol=tol, **kw)
-                            ts.append(time.perf_counter() - t0)
-                        reps.append(statistics.median(ts))
+                    sec, t = _time_hexatlas(p, tol, kw)
                     q = hexatlas_quantities(t)
                     note = f"n={t.n} {t.connected.status} final={t.final_state}"
                 except Exception as exc:  # the engine fails at some tolerances: report it
-                    reps, q, note = [math.nan, math.nan], {}, f"failed: {exc}"
+                    sec, q, note = math.nan, {}, f"failed: {exc}"
                 rows.append(dict(method="hexatlas-bare" if bare else "hexatlas", path=path_name(p),
-                                 setting=f"tol={tol:g}", seconds=reps[0], compile_seconds=compile_s,
-                                 seconds_rep2=reps[1], note=note, **errors(q, refs[p])))
+                                 setting=f"tol={tol:g}", seconds=sec, compile_seconds=compile_s,
+                                 seconds_rep2=math.nan, note=note, **errors(q, refs[p])))
         log("hexatlas", path_name(p), "done")
+
+
+def hexatlas_rep2(rows):
+    for r in rows:
+        if not r["method"].startswith("hexatlas") or not math.isfinite(r["seconds"]):
+            continue
+        p = next(p for p in PATHS if path_name(p) == r["path"])
+        kw = dict(snaps=False, estimate_error=False) if r["method"] == "hexatlas-bare" else {}
+        try:
+            r["seconds_rep2"] = _time_hexatlas(p, float(r["setting"][4:]), kw)[0]
+        except Exception:  # noqa: BLE001 - repetition 1 recorded the failure
+            pass
+    log("hexatlas repetition 2 done")
+
+
+def speed_probe() -> float:
+    """Seconds of a fixed pure-Python loop (about 0.3 s): the host's speed at this moment
+    (this machine's varies by up to 1.5x from minute to minute)."""
+    t0 = time.perf_counter()
+    acc = 0.0
+    for i in range(3_000_000):
+        acc += i * 0.5
+    return time.perf_counter() - t0
 
 
 # ----------------------------------------------------------------------------- AUTO
@@ -181,7 +212,10 @@ def write_outputs(rows, refs, extra, meta):
              f"hexatlas JIT (first call in a fresh process, numba on-disk cache as installed): "
              f"{meta['jit']:.2f} s; with an empty cache (compiling from scratch): "
              f"{meta['jit_cold']:.1f} s. AUTO build (sympy tracing + gfortran + link, and bifpy's parsing) per run: "
-             f"{meta['auto_build']:.2f} s (median).", ""]
+             f"{meta['auto_build']:.2f} s (median).", "",
+             "Host speed probe (a fixed pure-Python loop; lower is faster; times of two methods "
+             "compare only as far as the probe around them agrees): "
+             + ", ".join(f"{k} {v:.3f} s" for k, v in meta.get("speed_probe", [])) + ".", ""]
     methods = ["hexatlas", "hexatlas-bare", "AUTO-07p", "scipy"]
     for thr in (1e-6, 1e-8, 1e-9):
         lines += [f"## Time per path at barrier error <= {thr:g} (cheapest setting meeting it)", "",
@@ -294,7 +328,9 @@ def main():
     for p in PATHS:
         _, refs[p] = hexatlas_reference(*p, n=32)
     rows, extra = [], {}
+    probe = [("before hexatlas", speed_probe())]
     bench_hexatlas(refs, rows, meta["jit"])
+    probe.append(("after hexatlas", speed_probe()))
     # keep the values of hexatlas tol 1e-11 for the agreement table
     import hexatlas
     for r in rows:
@@ -307,9 +343,14 @@ def main():
             except Exception:
                 pass
     bench_auto(refs, rows, extra)
+    probe.append(("after AUTO-07p", speed_probe()))
     builds = [r["compile_seconds"] for r in rows if r["method"] == "AUTO-07p" and math.isfinite(r["compile_seconds"])]
     meta["auto_build"] = statistics.median(builds) if builds else math.nan
     bench_scipy(refs, rows)
+    probe.append(("after scipy", speed_probe()))
+    hexatlas_rep2(rows)
+    probe.append(("after hexatlas repetition 2", speed_probe()))
+    meta["speed_probe"] = probe
     write_outputs(rows, refs, extra, meta)
     total = time.perf_counter() - t_start
     with open(RESULTS / "summary.md", "a") as f:
