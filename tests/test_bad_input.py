@@ -210,10 +210,14 @@ def test_bad_input_is_one_line_naming_it(tmp_path, argv, files, needle, code):
 def test_absurd_but_accepted_values_are_computed_honestly(tmp_path, opt, value):
     """Values inside the accepted ranges where the solver cannot finish: status
     unresolved with its reason, exit 1, no traceback."""
+    import warnings
     args = ["run", "--state", "star", "--load", "corner", "--no-plot", "--out", str(tmp_path), opt, value]
     if opt != "--kn":
         args += ["--kn", "0.3"]
-    r = CliRunner().invoke(main, args)
+    with warnings.catch_warnings(record=True) as caught:    # numpy's warnings reach the user's terminal
+        warnings.simplefilter("always")
+        r = CliRunner().invoke(main, args)
+    assert not [w for w in caught if issubclass(w.category, RuntimeWarning)], [str(w.message) for w in caught]
     assert r.exit_code == 1, r.output
     assert "Traceback" not in r.output and "unresolved" in r.output
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "unresolved"

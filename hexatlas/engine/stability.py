@@ -260,7 +260,8 @@ def class_determinant(ps: PlanarState, m: int, lam: float = 0.0) -> float:
     determinant is complex for complex z; it is real up to a factor that depends on the class
     alone (z^-2 without pins: the cell transfer is symplectic), which is divided out."""
     M = shooting_matrix(ps, m, lam)
-    d = np.linalg.det(M)
+    with np.errstate(invalid="ignore", over="ignore"):   # a degenerate ring: nan, judged by the caller
+        d = np.linalg.det(M)
     return float((d * determinant_phase(ps, m)).real)
 
 
