@@ -193,9 +193,10 @@ def finished(out: Path, task: Task) -> bool:
 
 
 def pending_tasks(spec: SweepSpec, out: Path, force: bool = False,
-                  retry_unresolved: bool = False) -> list:
+                  retry_unresolved: bool = False, seen: dict | None = None) -> list:
     """Tasks to compute: those not finished (every one with force; also the finished but
-    unresolved ones with retry_unresolved)."""
+    unresolved ones with retry_unresolved).  seen: receives the summaries of the finished
+    points that are kept, under their task's key (for `collect`)."""
     tasks = spec.tasks()
     if force:
         return tasks
@@ -205,13 +206,15 @@ def pending_tasks(spec: SweepSpec, out: Path, force: bool = False,
         s = _read_summary(out, t)
         if s is None or (retry_unresolved and s.get("status") == "unresolved"):
             todo.append(t)
+        elif seen is not None:
+            seen[t.key()] = s
     return todo
 
 
 def collect(spec: SweepSpec, out: Path, with_seconds: bool = False, stored: dict | None = None):
     """The table of every finished point of `spec` in `out`, in spec order (with a
-    `seconds` column if with_seconds).  stored: summaries this process has just written
-    (store_point's), used instead of reading them back."""
+    `seconds` column if with_seconds).  stored: summaries this process has read or just
+    written (pending_tasks' and store_point's), used instead of reading them again."""
     import pandas as pd
     rows = []
     stored = stored or {}
@@ -262,13 +265,13 @@ def run_sweep(spec: SweepSpec, out: Path, jobs: int | None = None, scheduler: st
     out.mkdir(parents=True, exist_ok=True)
     with DirectoryLock(out):
         atomic_write(out / "spec.json", json.dumps(_spec_record(spec), indent=2, default=str) + "\n")
-        todo = pending_tasks(spec, out, force, retry_unresolved)
+        stored = {}                # summaries known to this process: kept and new ones
+        todo = pending_tasks(spec, out, force, retry_unresolved, seen=stored)
         total = len(spec.tasks())
         done = total - len(todo)
         if progress is not None:
             progress(None, done, total)
         files = spec.point_files
-        stored = {}
         try:
             if scheduler:
                 _run_dask(todo, out, scheduler, progress, done, total, files, stored)
