@@ -106,7 +106,7 @@ def bench_hexatlas(refs, rows, compile_s):
                     sec, q, note = math.nan, {}, f"failed: {exc}"
                 rows.append(dict(method="hexatlas-bare" if bare else "hexatlas", path=path_name(p),
                                  setting=f"tol={tol:g}", seconds=sec, compile_seconds=compile_s,
-                                 seconds_rep2=math.nan, note=note, **errors(q, refs[p])))
+                                 seconds_rep2=math.nan, note=note, _case=(p, tol, kw), **errors(q, refs[p])))
         log("hexatlas", path_name(p), "done")
 
 
@@ -114,10 +114,8 @@ def hexatlas_rep2(rows):
     for r in rows:
         if not r["method"].startswith("hexatlas") or not math.isfinite(r["seconds"]):
             continue
-        p = next(p for p in PATHS if path_name(p) == r["path"])
-        kw = dict(snaps=False, estimate_error=False) if r["method"] == "hexatlas-bare" else {}
         try:
-            r["seconds_rep2"] = _time_hexatlas(p, float(r["setting"][4:]), kw)[0]
+            r["seconds_rep2"] = _time_hexatlas(*r["_case"])[0]
         except Exception:  # noqa: BLE001 - repetition 1 recorded the failure
             pass
     log("hexatlas repetition 2 done")

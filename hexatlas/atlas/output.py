@@ -76,19 +76,18 @@ def csv_text(columns, rows, float_format: str | None = None) -> str:
     them is formatted value by value, with the same result."""
     rows = [tuple(r) for r in rows]
     out = [",".join(columns)]
-    if rows:
-        kinds = []
+    kinds = []                                # per column: all floats (True), none (False)
+    if rows and len(set(map(len, rows))) == 1:
         for col in zip(*rows):
-            types = set(map(type, col))
-            floats = [issubclass(k, float) for k in types]
-            kinds.append("float" if all(floats) else "other" if not any(floats) else "mixed")
-        if len(kinds) == len(rows[0]) and "mixed" not in kinds and len(set(map(len, rows))) == 1:
-            ff = "%r" if float_format is None else float_format
-            fmt = ",".join(ff if k == "float" else "%s" for k in kinds)
-            out += map(fmt.__mod__, rows)
-        else:
-            fl = repr if float_format is None else (lambda v: float_format % v)
-            out += [",".join(fl(v) if isinstance(v, float) else str(v) for v in r) for r in rows]
+            floats = {issubclass(k, float) for k in map(type, col)}
+            kinds.append(floats.pop() if len(floats) == 1 else None)
+    if rows and kinds and None not in kinds:
+        ff = "%r" if float_format is None else float_format
+        fmt = ",".join(ff if k else "%s" for k in kinds)
+        out += map(fmt.__mod__, rows)
+    else:
+        fl = repr if float_format is None else (lambda v: float_format % v)
+        out += [",".join(fl(v) if isinstance(v, float) else str(v) for v in r) for r in rows]
     return "\n".join(out) + "\n"
 
 

@@ -219,7 +219,9 @@ def collect(spec: SweepSpec, out: Path, with_seconds: bool = False, stored: dict
     rows = []
     stored = stored or {}
     for task in spec.tasks():
-        s = stored.get(task.key()) or _read_summary(Path(out), task)
+        s = stored.get(task.key())
+        if s is None:
+            s = _read_summary(Path(out), task)
         if s is not None:
             r = _row(task, s)
             if with_seconds:

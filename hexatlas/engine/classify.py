@@ -168,11 +168,17 @@ def node_gaps(P, separation: float = OVERLAP_SEPARATION):
     """For each node of the closed polyline P (n, 3): its distance to the nearest segment of
     the rod at least `separation` away along it (cyclically).  Returns (gaps (n,), ds (n,))
     with ds the length each node stands for (half its two neighbouring segments)."""
+    P, seg, ls, ds = _segments(P)
+    return _node_gaps(P, seg, ls, float(separation)), ds
+
+
+def _segments(P):
+    """(P, seg, ls, ds) of the closed polyline P (n, 3): segment i runs P[i] -> P[i+1], of
+    length ls[i]; ds[i] = the length node i stands for (half its two segments)."""
     P = np.ascontiguousarray(P, dtype=float)
-    seg = np.roll(P, -1, axis=0) - P                      # segment i: P[i] -> P[i+1]
+    seg = np.ascontiguousarray(np.roll(P, -1, axis=0) - P)
     ls = np.sqrt(np.einsum("ij,ij->i", seg, seg))
-    ds = 0.5 * (ls + np.roll(ls, 1))
-    return _node_gaps(P, np.ascontiguousarray(seg), ls, float(separation)), ds
+    return P, seg, ls, 0.5 * (ls + np.roll(ls, 1))
 
 
 @njit(cache=True)
@@ -237,15 +243,12 @@ def overlap_mask(P, thickness: float, separation: float = OVERLAP_SEPARATION):
     half the longest segment wide, so every segment within `thickness` of a node has its
     midpoint in the 3 x 3 cells around the node's (projection only shortens distances).
     About O(n) for a rod much thinner than the ring, where node_gaps is O(n^2)."""
-    P = np.ascontiguousarray(P, dtype=float)
-    seg = np.roll(P, -1, axis=0) - P
-    ls = np.sqrt(np.einsum("ij,ij->i", seg, seg))
-    ds = 0.5 * (ls + np.roll(ls, 1))
+    P, seg, ls, ds = _segments(P)
     X = P - P.mean(axis=0)
     axes = np.linalg.eigh(X.T @ X)[1]              # ascending: the last two span the plane
     uv = np.ascontiguousarray(X @ axes[:, 1:])
     mid = np.ascontiguousarray(uv + 0.5 * (seg @ axes[:, 1:]))
-    return _within(P, np.ascontiguousarray(seg), ls, uv, mid, float(separation), float(thickness)), ds
+    return _within(P, seg, ls, uv, mid, float(separation), float(thickness)), ds
 
 
 @njit(cache=True)
@@ -256,22 +259,18 @@ def _within(P, seg, ls, uv, mid, separation, radius):
     neighbouring one, with the node (uv)."""
     n = P.shape[0]
     s, total = _arclength(ls)
-    cell = radius + 0.5 * ls.max()
     u0, v0 = min(uv[:, 0].min(), mid[:, 0].min()), min(uv[:, 1].min(), mid[:, 1].min())
-    nu = int((max(uv[:, 0].max(), mid[:, 0].max()) - u0) / cell) + 1
-    nv = int((max(uv[:, 1].max(), mid[:, 1].max()) - v0) / cell) + 1
-    while nu * nv > 4 * n + 4096:           # a coarser grid for a rod thick against the ring
+    du = max(uv[:, 0].max(), mid[:, 0].max()) - u0
+    dv = max(uv[:, 1].max(), mid[:, 1].max()) - v0
+    cell = radius + 0.5 * ls.max()
+    while (int(du / cell) + 1) * (int(dv / cell) + 1) > 4 * n + 4096:   # a rod thick against the ring
         cell *= 2.0
-        nu = (nu + 1) // 2
-        nv = (nv + 1) // 2
-    nu = int((max(uv[:, 0].max(), mid[:, 0].max()) - u0) / cell) + 1
-    nv = int((max(uv[:, 1].max(), mid[:, 1].max()) - v0) / cell) + 1
+    nu, nv = int(du / cell) + 1, int(dv / cell) + 1
+    # the segments by cell (counting sort): cell c holds order[start[c]:start[c + 1]]
     key = np.empty(n, dtype=np.int64)
     start = np.zeros(nu * nv + 1, dtype=np.int64)
     for j in range(n):
-        cu = min(int((mid[j, 0] - u0) / cell), nu - 1)
-        cv = min(int((mid[j, 1] - v0) / cell), nv - 1)
-        key[j] = cu * nv + cv
+        key[j] = min(int((mid[j, 0] - u0) / cell), nu - 1) * nv + min(int((mid[j, 1] - v0) / cell), nv - 1)
         start[key[j] + 1] += 1
     for c in range(nu * nv):
         start[c + 1] += start[c]
@@ -284,23 +283,26 @@ def _within(P, seg, ls, uv, mid, separation, radius):
     for a in range(n):
         cu = min(int((uv[a, 0] - u0) / cell), nu - 1)
         cv = min(int((uv[a, 1] - v0) / cell), nv - 1)
-        hit = False
-        for iu in range(max(cu - 1, 0), min(cu + 2, nu)):
-            for iv in range(max(cv - 1, 0), min(cv + 2, nv)):
-                c = iu * nv + iv
-                for k in range(start[c], start[c + 1]):
-                    j = order[k]
-                    if _apart(s, ls, total, a, j) < separation:
-                        continue
-                    if math.sqrt(_segment_distance2(P, seg, a, j)) < radius:
-                        hit = True
-                        break
-                if hit:
-                    break
-            if hit:
-                break
-        mask[a] = hit
+        mask[a] = _near_segment(P, seg, ls, s, total, a, order, start, nv,
+                                max(cu - 1, 0), min(cu + 2, nu), max(cv - 1, 0), min(cv + 2, nv),
+                                separation, radius)
     return mask
+
+
+@njit(cache=True)
+def _near_segment(P, seg, ls, s, total, a, order, start, nv, u_lo, u_hi, v_lo, v_hi,
+                  separation, radius):
+    """Whether a segment of the cells [u_lo, u_hi) x [v_lo, v_hi) at least `separation`
+    away from node a along the rod lies closer to it than `radius`."""
+    for iu in range(u_lo, u_hi):
+        for iv in range(v_lo, v_hi):
+            c = iu * nv + iv
+            for k in range(start[c], start[c + 1]):
+                j = order[k]
+                if _apart(s, ls, total, a, j) >= separation \
+                        and math.sqrt(_segment_distance2(P, seg, a, j)) < radius:
+                    return True
+    return False
 
 
 def loop_overlap(quarter: QuarterShape, thickness: float):

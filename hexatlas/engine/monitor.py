@@ -223,12 +223,11 @@ class SymmetryMonitor:
         """{class: det D / (product of its column norms)}: the sign says which side of a
         zero of the class's second variation the point lies; the magnitude is scaled.
         (The matrices of `matrices`, assembled and factored compiled: `class_determinants`.)"""
-        d = class_determinants(self._shoot(x), self.gripped_left, self.gripped_right, self.loop_phases)
-        return {cls: float(v) for cls, v in zip(self.classes, d)}
+        return {cls: float(v) for cls, v in zip(self.classes, self.determinants_along([x])[0])}
 
     def determinants_along(self, X) -> np.ndarray:
         """(m, len(classes)): determinants() at each solution X[i], in one compiled call
-        (the path's saved points: no per-point dispatch)."""
+        (a path's saved points: no per-point dispatch)."""
         Y0 = np.array([self.problem.full_initial(np.asarray(x, float)) for x in X])
         return path_determinants(Y0, *self.problem.integration_args, self.gripped_left,
                                  self.gripped_right, self.loop_phases)
@@ -362,13 +361,13 @@ def first_crossings(problem, path, opts, classes=None, tol: float = 1e-9) -> dic
     for c in classes:
         s0 = math.copysign(1.0, d[0][c])
         for i in range(1, len(pts)):
-            if d[i][c] * s0 < 0 and c == "symmetric" and i == len(pts) - 1 and path.status == "snap":
-                # the branch ends at its fold, located by the continuation: that is the
-                # symmetric class's zero (the quarter's Jacobian in its unknowns is singular)
-                out[c] = ClassCrossing(c, float(pts[i].T), float(pts[i].arclength))
-                break
             if d[i][c] * s0 < 0:
-                out[c] = _locate(mon, f, pts[i - 1], pts[i], c, d[i - 1][c], d[i][c], opts, tol)
+                if c == "symmetric" and i == len(pts) - 1 and path.status == "snap":
+                    # the branch ends at its fold, located by the continuation: that is the
+                    # symmetric class's zero (the quarter's Jacobian in its unknowns is singular)
+                    out[c] = ClassCrossing(c, float(pts[i].T), float(pts[i].arclength))
+                else:
+                    out[c] = _locate(mon, f, pts[i - 1], pts[i], c, d[i - 1][c], d[i][c], opts, tol)
                 break
             if 0 < i < len(pts) - 1:
                 lo = abs(d[i][c])

@@ -41,12 +41,15 @@ def _qmul(a, b, out):
 
 @njit(cache=True)
 def _qexp(v, out):
+    """out = exp of the rotation vector v as a quaternion; returns (|v|, sin |v|/2, cos |v|/2)."""
     th = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    out[0] = math.cos(0.5 * th)
-    s = 0.5 if th < 1e-8 else math.sin(0.5 * th) / th
+    sh, ch = math.sin(0.5 * th), math.cos(0.5 * th)
+    out[0] = ch
+    s = 0.5 if th < 1e-8 else sh / th
     out[1] = s * v[0]
     out[2] = s * v[1]
     out[3] = s * v[2]
+    return th, sh, ch
 
 
 @njit(cache=True)
@@ -128,15 +131,28 @@ def _frames(z, lens, g, half):
     for i in range(ne):
         for c in range(3):
             v[c] = TWO_PI * lens[i] * z[3 * i + c]
-        th = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-        sh, ch = math.sin(0.5 * th), math.cos(0.5 * th)
-        e[0] = ch
-        f = 0.5 if th < 1e-8 else sh / th
-        e[1], e[2], e[3] = f * v[0], f * v[1], f * v[2]
+        th, sh, ch = _qexp(v, e)
         _qmul(Q[i], e, Q[i + 1])
         if half.shape[0] == ne:
             half[i, 0], half[i, 1], half[i, 2] = th, sh, ch
     return Q
+
+
+@njit(cache=True)
+def _end_jacobian(qt, q):
+    """D = dC/dPhi (3, 3): the mismatch C = vec(conj(qt) q) under a spatial rotation of the
+    end frame, q -> exp(dPhi) q = q + (0, dPhi/2) q."""
+    G = np.empty((4, 3))
+    G[0, 0], G[0, 1], G[0, 2] = -q[1], -q[2], -q[3]
+    G[1, 0], G[1, 1], G[1, 2] = q[0], q[3], -q[2]
+    G[2, 0], G[2, 1], G[2, 2] = -q[3], q[0], q[1]
+    G[3, 0], G[3, 1], G[3, 2] = q[2], -q[1], q[0]
+    w, x, y, zz = qt[0], qt[1], qt[2], qt[3]
+    Vq = np.empty((3, 4))
+    Vq[0, 0], Vq[0, 1], Vq[0, 2], Vq[0, 3] = -x, w, zz, -y
+    Vq[1, 0], Vq[1, 1], Vq[1, 2], Vq[1, 3] = -y, -zz, w, x
+    Vq[2, 0], Vq[2, 1], Vq[2, 2], Vq[2, 3] = -zz, y, -x, w
+    return 0.5 * (Vq @ G)
 
 
 @njit(cache=True)
@@ -155,18 +171,7 @@ def constraint(z, lens, T_index, T_fixed, g_index, g_fixed, g_sign, with_jac, tu
     A = np.zeros((3, nz if with_jac else 0))
     if with_jac:
         q = Q[ne]
-        # dC/dPhi for q_end -> exp(dPhi) q_end: (0, dPhi/2) * q
-        G = np.empty((4, 3))
-        G[0, 0], G[0, 1], G[0, 2] = -q[1], -q[2], -q[3]
-        G[1, 0], G[1, 1], G[1, 2] = q[0], q[3], -q[2]
-        G[2, 0], G[2, 1], G[2, 2] = -q[3], q[0], q[1]
-        G[3, 0], G[3, 1], G[3, 2] = q[2], -q[1], q[0]
-        Vq = np.empty((3, 4))
-        w, x, y, zz = qt[0], qt[1], qt[2], qt[3]
-        Vq[0, 0], Vq[0, 1], Vq[0, 2], Vq[0, 3] = -x, w, zz, -y
-        Vq[1, 0], Vq[1, 1], Vq[1, 2], Vq[1, 3] = -y, -zz, w, x
-        Vq[2, 0], Vq[2, 1], Vq[2, 2], Vq[2, 3] = -zz, y, -x, w
-        D = 0.5 * (Vq @ G)        # dC/dPhi, (3, 3)
+        D = _end_jacobian(qt, q)
         R = np.empty((3, 3))
         Jr = np.empty((3, 3))
         DR = np.empty((3, 3))
@@ -336,18 +341,8 @@ def lagrangian_hessian_fd(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, 
 @njit(cache=True)
 def _end_gradient(qt, q, lam, out):
     """mu = D^T lam: the gradient of lam . C under a spatial rotation of the end frame q
-    (q -> exp(dPhi) q), D as in `constraint`."""
-    G = np.empty((4, 3))
-    G[0, 0], G[0, 1], G[0, 2] = -q[1], -q[2], -q[3]
-    G[1, 0], G[1, 1], G[1, 2] = q[0], q[3], -q[2]
-    G[2, 0], G[2, 1], G[2, 2] = -q[3], q[0], q[1]
-    G[3, 0], G[3, 1], G[3, 2] = q[2], -q[1], q[0]
-    w, x, y, zz = qt[0], qt[1], qt[2], qt[3]
-    Vq = np.empty((3, 4))
-    Vq[0, 0], Vq[0, 1], Vq[0, 2], Vq[0, 3] = -x, w, zz, -y
-    Vq[1, 0], Vq[1, 1], Vq[1, 2], Vq[1, 3] = -y, -zz, w, x
-    Vq[2, 0], Vq[2, 1], Vq[2, 2], Vq[2, 3] = -zz, y, -x, w
-    D = 0.5 * (Vq @ G)
+    (q -> exp(dPhi) q), D = _end_jacobian(qt, q)."""
+    D = _end_jacobian(qt, q)
     for c in range(3):
         out[c] = D[0, c] * lam[0] + D[1, c] * lam[1] + D[2, c] * lam[2]
 
@@ -395,7 +390,7 @@ def lagrangian_hessian(z, lam, lens, k0e, a, b, Mn, Ti, Tf, gi, gf, gs, eps, tur
     mux = np.array([[0.0, -mu[2], mu[1]], [mu[2], 0.0, -mu[0]], [-mu[1], mu[0], 0.0]])
     KU = K + mux
     # Omega_i (3 x 3 each) and the diagonal blocks' own terms
-    Om = np.empty((ne + 1, 3, 3))               # index ne: the global angle g (column E3 only)
+    Om = np.empty((ne, 3, 3))
     own = np.empty((ne, 3, 3))
     R = np.empty((3, 3))
     Jr = np.empty((3, 3))

@@ -128,12 +128,7 @@ def extent(P, view):
 
 def draw_ring(ax, P, loaded=None, view="top", color="k", lw=1.3, lim=None, ms=3.5):
     """A closed centreline P (m, 3) and its loading points (k, 3, optional) in `view`."""
-    Q = np.vstack([P, P[:1]])
-    u, v = project(Q, view)
-    ax.plot(u, v, color=color, lw=lw, solid_capstyle="round")
-    if loaded is not None and len(loaded):
-        lu, lv = project(np.asarray(loaded), view)
-        ax.plot(lu, lv, "o", color=LOAD_COLOR, ms=ms, zorder=5, mec="white", mew=0.5)
+    _ring_lines(ax, *_projected(P, loaded, view), color, lw, ms)
     ax.set_aspect("equal")
     if lim is not None:
         ax.set_xlim(-lim, lim)
@@ -170,23 +165,30 @@ def inset_ring(ax, bounds, P, loaded=None, color="k", lw=0.9, data_coords=False,
     data_coords, data) coordinates: the ring fitted into that box with equal aspect and a
     5 % margin, as an inset axes would show it.  Drawn on `ax` itself through a transform
     (an inset axes per drawing cost a phase map ~40 % of its time)."""
-    Q = np.vstack([P, P[:1]])
-    u, v = project(Q, "top")
-    pts = [np.column_stack([u, v])]
-    if loaded is not None and len(loaded):
-        lu, lv = project(np.asarray(loaded), "top")
-        pts.append(np.column_stack([lu, lv]))
-    allp = np.vstack(pts)
+    ring, marks = _projected(P, loaded, "top")
+    allp = np.vstack([ring.T] + ([marks.T] if marks is not None else []))
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     span = np.maximum(hi - lo, 1e-12)
     lo, span = lo - 0.05 * span, 1.1 * span                 # matplotlib's default margins
     box = mtransforms.TransformedBbox(mtransforms.Bbox.from_bounds(*bounds),
                                       ax.transData if data_coords else ax.transAxes)
     tr = _FitInBox(box, (lo[0], lo[1], span[0], span[1]))
-    lines = ax.plot(u, v, color=color, lw=lw, solid_capstyle="round", transform=tr, clip_on=False)
-    if len(pts) > 1:
-        lines += ax.plot(pts[1][:, 0], pts[1][:, 1], "o", color=LOAD_COLOR, ms=ms, zorder=5, mec="white",
-                         mew=0.5, transform=tr, clip_on=False)
+    return _ring_lines(ax, ring, marks, color, lw, ms, transform=tr, clip_on=False)
+
+
+def _projected(P, loaded, view):
+    """((u, v) of the closed centreline P, (u, v) of the loading points or None) in `view`."""
+    ring = np.array(project(np.vstack([P, P[:1]]), view))
+    marks = None if loaded is None or not len(loaded) else np.array(project(np.asarray(loaded), view))
+    return ring, marks
+
+
+def _ring_lines(ax, ring, marks, color, lw, ms, **kw):
+    """The ring's line and its loading points' markers on `ax` (kw: transform, clipping)."""
+    lines = ax.plot(ring[0], ring[1], color=color, lw=lw, solid_capstyle="round", **kw)
+    if marks is not None:
+        lines += ax.plot(marks[0], marks[1], "o", color=LOAD_COLOR, ms=ms, zorder=5, mec="white",
+                         mew=0.5, **kw)
     return lines
 
 
