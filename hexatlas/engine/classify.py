@@ -78,21 +78,24 @@ class Features:
 
 
 def _one_loop(quarter: QuarterShape):
-    """Points, unit tangents and a piece id per node of one closed loop, with kinds."""
+    """Points, unit tangents, whether a node lies on an edge (else on a corner) and a piece
+    id per node of one closed loop: the quarter and its three mirror images (the second and
+    the fourth run backwards), the closing node of each not repeated."""
     P, T = quarter.p, _tangents(quarter.q)
-    kinds = np.array([quarter.kinds[j] for j in quarter.seg])
-    segs = quarter.seg
-    flips = [np.array([1, 1, 1]), np.array([1, -1, 1]), np.array([1, -1, -1]), np.array([1, 1, -1])]
-    pts, tans, kind, piece = [], [], [], []
+    segs = np.asarray(quarter.seg)
+    on_edge = np.array([k == "edge" for k in quarter.kinds])[segs]
     nseg = int(segs.max()) + 1
-    for img, f in enumerate(flips):
-        p, t = P * f, T * f
-        kd, sg = kinds, segs
-        if img % 2 == 1:          # images 1 and 3 run backwards
-            p, t, kd, sg = p[::-1], -t[::-1], kd[::-1], sg[::-1]
-        pts.append(p[:-1]); tans.append(t[:-1]); kind.append(kd[:-1])
-        piece.append(img * nseg + sg[:-1])
-    return (np.vstack(pts), np.vstack(tans), np.concatenate(kind), np.concatenate(piece))
+    m = len(P) - 1
+    fwd, back = slice(0, m), slice(m, 0, -1)
+    pts = np.concatenate([P[fwd] * _FLIPS[0], P[back] * _FLIPS[1], P[fwd] * _FLIPS[2], P[back] * _FLIPS[3]])
+    tans = np.concatenate([T[fwd] * _FLIPS[0], -(T[back] * _FLIPS[1]), T[fwd] * _FLIPS[2], -(T[back] * _FLIPS[3])])
+    edge = np.concatenate([on_edge[fwd], on_edge[back], on_edge[fwd], on_edge[back]])
+    piece = np.concatenate([segs[fwd], nseg + segs[back], 2 * nseg + segs[fwd], 3 * nseg + segs[back]])
+    return pts, tans, edge, piece
+
+
+#: the quarter's images: identity, mirror p2, mirror p2 and p3, mirror p3
+_FLIPS = np.array([[1, 1, 1], [1, -1, 1], [1, -1, -1], [1, 1, -1]])
 
 
 def _tangents(q):
@@ -116,7 +119,7 @@ def _runs(mask):
 
 def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Features:
     """Features of the loop built from `quarter` (see the module docstring)."""
-    P, Tn, kind, _ = _one_loop(quarter)
+    P, Tn, is_edge, _ = _one_loop(quarter)
     c = P.mean(axis=0)
     _, sv, Vt = np.linalg.svd(P - c, full_matrices=False)
     normal = Vt[2]
@@ -131,37 +134,120 @@ def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Featu
     turning_number = int(round(abs(total) / (2 * np.pi))) * loops
     # per run of edge / corner nodes: turning between consecutive nodes of the same kind,
     # the step into the next run split half-half
-    is_edge = kind == "edge"
-    edges, corners = [], []
-    for mask, out in ((is_edge, edges), (~is_edge, corners)):
-        for run in _runs(mask):
-            inner = d[run[:-1]].sum()
-            prev = (run[0] - 1) % len(d)
-            out_ = 0.5 * d[prev] + inner + 0.5 * d[run[-1]]
-            out.append(sgn * out_)
-    e = np.array(edges) / (2 * np.pi)
-    k = np.array(corners) / np.pi
+    first, last, edge_run = _kind_runs(is_edge)
+    turn = sgn * _run_turning(d, first, last)
+    e = turn[edge_run] / (2 * np.pi)
+    k = turn[~edge_run] / np.pi
     # lobes: edges grouped by centroid (two groups -> a figure 8)
     gap = np.nan
-    runs = _runs(is_edge)
     eight_like = any(abs(e.mean() - ep) < EDGE_TOL for name, ep, _, _ in PROTOTYPES if name.endswith("-8"))
-    if not eight_like:                               # no figure-8 shape: no lobes to measure
-        runs = []
-    cents = np.array([P[r].mean(axis=0) for r in runs])
-    if len(runs) >= 2:
-        dist = np.linalg.norm(cents[:, None] - cents[None], axis=2)
-        i, j = np.unravel_index(np.argmax(dist), dist.shape)
-        grp = np.where(np.linalg.norm(cents - cents[i], axis=1) <= np.linalg.norm(cents - cents[j], axis=1), 0, 1)
-        if dist[i, j] > 1e-3:
-            A = [P[r] for r, g_ in zip(runs, grp) if g_ == 0]
-            B = [P[r] for r, g_ in zip(runs, grp) if g_ == 1]
-            gap = min(polyline_distance(a, b) for a in A for b in B)
+    if eight_like and edge_run.sum() >= 2:           # a figure-8 shape: its lobes' closest approach
+        gap = _lobe_gap(P, first[edge_run], last[edge_run])
     mask, ds = overlap_mask(P, thickness)
     return Features(planarity=planarity, turning_number=turning_number,
                     edge_turning=float(e.mean()), edge_turning_spread=float(np.ptp(e)),
                     corner_turning=float(k.mean()), corner_turning_spread=float(np.ptp(k)),
                     lobe_gap=gap, thickness=float(thickness),
                     overlap=float(ds[mask].sum() / ds.sum()))
+
+
+def _kind_runs(is_edge):
+    """The maximal cyclic runs of equal kind: (first node, last node, on an edge) per run,
+    in the order _runs lists them: the edge runs, then the corner runs, each from the node
+    after the first one of the other kind (a run that wraps has last < first).  A loop of
+    a single kind is one run starting at node 0."""
+    firsts, lasts, kinds = [], [], []
+    for kind in (True, False):
+        for run in _runs(is_edge == kind):
+            firsts.append(run[0]); lasts.append(run[-1]); kinds.append(kind)
+    return np.array(firsts, dtype=np.int64), np.array(lasts, dtype=np.int64), np.array(kinds, dtype=bool)
+
+
+@njit(cache=True)
+def _run_turning(d, first, last):
+    """Per run: the turning between its consecutive nodes plus half the steps into and
+    out of it (d[i]: the turning from node i to i + 1, cyclic)."""
+    n = d.shape[0]
+    out = np.empty(first.shape[0])
+    for r in range(first.shape[0]):
+        a, b = first[r], last[r]
+        inner = 0.0
+        i = a
+        while i != b:
+            inner += d[i]
+            i = (i + 1) % n
+        out[r] = 0.5 * d[(a - 1) % n] + inner + 0.5 * d[b]
+    return out
+
+
+def _lobe_gap(P, first, last) -> float:
+    """The closest approach of a figure 8's two lobes: the edge runs [first, last] (cyclic)
+    grouped by their centroids around the two farthest apart, segment to segment between
+    the groups; nan when the centroids coincide."""
+    n = len(P)
+    runs = [np.arange(a, b + 1) if b >= a else np.concatenate([np.arange(a, n), np.arange(b + 1)])
+            for a, b in zip(first, last)]
+    cents = np.array([P[r].mean(axis=0) for r in runs])
+    dist = np.linalg.norm(cents[:, None] - cents[None], axis=2)
+    i, j = np.unravel_index(np.argmax(dist), dist.shape)
+    if not dist[i, j] > 1e-3:
+        return np.nan
+    grp = np.where(np.linalg.norm(cents - cents[i], axis=1) <= np.linalg.norm(cents - cents[j], axis=1), 0, 1)
+    A = [r for r, g in zip(runs, grp) if g == 0]
+    B = [r for r, g in zip(runs, grp) if g == 1]
+    idx = np.concatenate(A + B)
+    off = np.cumsum([0] + [len(r) for r in A + B])
+    return float(_groups_distance(np.ascontiguousarray(P[idx]), off, len(A)))
+
+
+@njit(cache=True)
+def _groups_distance(Q, off, na):
+    """min over polylines a < na and b >= na (Q[off[i]:off[i + 1]] each) of the
+    segment-to-segment distance.  Each polyline is cut into pieces of CHUNK segments
+    (sharing their end nodes, so every segment lies in one piece); a pair of pieces whose
+    bounding boxes lie farther apart than the best distance so far is skipped (a lower
+    bound, so the minimum is unchanged), and the pieces' first nodes give a first best."""
+    first = np.empty(Q.shape[0], dtype=np.int64)
+    last = np.empty(Q.shape[0], dtype=np.int64)
+    side = np.empty(Q.shape[0], dtype=np.int64)
+    m = 0
+    for r in range(off.shape[0] - 1):
+        for b in range(off[r], max(off[r + 1] - 1, off[r] + 1), CHUNK):
+            first[m], last[m], side[m] = b, min(b + CHUNK, off[r + 1] - 1), r >= na
+            m += 1
+    lo = np.empty((m, 3))
+    hi = np.empty((m, 3))
+    for p in range(m):
+        for c in range(3):
+            lo[p, c] = Q[first[p]:last[p] + 1, c].min()
+            hi[p, c] = Q[first[p]:last[p] + 1, c].max()
+    bound = np.inf                         # a distance the minimum cannot exceed
+    for p in range(m):
+        for q in range(m):
+            if side[p] == 0 and side[q] == 1:
+                g = 0.0
+                for c in range(3):
+                    g += (Q[first[p], c] - Q[first[q], c]) ** 2
+                bound = min(bound, math.sqrt(g))
+    best = np.inf
+    for p in range(m):
+        for q in range(m):
+            if side[p] != 0 or side[q] != 1:
+                continue
+            g = 0.0
+            for c in range(3):
+                w = max(lo[p, c] - hi[q, c], lo[q, c] - hi[p, c], 0.0)
+                g += w * w
+            if math.sqrt(g) * (1.0 - 1e-9) > min(best, bound):
+                continue
+            d = _polyline_distance(Q[first[p]:last[p] + 1], Q[first[q]:last[q] + 1])
+            if d < best:
+                best = d
+    return best
+
+
+#: segments per piece in _groups_distance's pruning
+CHUNK = 16
 
 
 def node_gaps(P, separation: float = OVERLAP_SEPARATION):
@@ -192,14 +278,14 @@ def _arclength(ls):
     return s, acc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _apart(s, ls, total, a, j):
     """How far node a lies from the middle of segment j along the closed rod."""
     sep = abs(s[a] - (s[j] + 0.5 * ls[j]))
     return total - sep if total - sep < sep else sep
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _segment_distance2(P, seg, a, j):
     """Squared distance of node a to segment j (clamped projection)."""
     w0, w1, w2 = P[a, 0] - P[j, 0], P[a, 1] - P[j, 1], P[a, 2] - P[j, 2]
@@ -256,7 +342,12 @@ def _within(P, seg, ls, uv, mid, separation, radius):
     """For each node: whether a segment at least `separation` away along the rod lies
     closer than `radius` (clamped projection, as _node_gaps); the candidates are the
     segments whose midpoints (mid, in plane coordinates) share a grid cell, or a
-    neighbouring one, with the node (uv)."""
+    neighbouring one, with the node (uv).
+
+    Each cell lists its segments in ascending order, and the segments far enough from
+    node a along the rod form one cyclic index interval (their midpoints' arclengths
+    increase with the index): only that interval of each cell is scanned, found by
+    bisection, so the densely sampled corners' own neighbours cost nothing."""
     n = P.shape[0]
     s, total = _arclength(ls)
     u0, v0 = min(uv[:, 0].min(), mid[:, 0].min()), min(uv[:, 1].min(), mid[:, 1].min())
@@ -266,7 +357,7 @@ def _within(P, seg, ls, uv, mid, separation, radius):
     while (int(du / cell) + 1) * (int(dv / cell) + 1) > 4 * n + 4096:   # a rod thick against the ring
         cell *= 2.0
     nu, nv = int(du / cell) + 1, int(dv / cell) + 1
-    # the segments by cell (counting sort): cell c holds order[start[c]:start[c + 1]]
+    # the segments by cell (counting sort, stable): cell c holds order[start[c]:start[c + 1]]
     key = np.empty(n, dtype=np.int64)
     start = np.zeros(nu * nv + 1, dtype=np.int64)
     for j in range(n):
@@ -280,25 +371,61 @@ def _within(P, seg, ls, uv, mid, separation, radius):
         order[fill[key[j]]] = j
         fill[key[j]] += 1
     mask = np.zeros(n, dtype=np.bool_)
+    # the segments at least `separation` from node a along the rod: the unwrapped index
+    # interval [lo, hi) ahead of a, a <= lo <= hi <= a + n (apart() rises and falls once
+    # round the loop).  Both ends only move forward as a advances: O(n) in all.
+    lo = hi = 0
     for a in range(n):
+        lo = max(lo, a)
+        while lo < a + n and _apart(s, ls, total, a, lo % n) < separation:
+            lo += 1
+        hi = max(hi, lo)
+        while hi < a + n and _apart(s, ls, total, a, hi % n) >= separation:
+            hi += 1
+        if hi == lo:
+            continue                           # no segment far enough along the rod
         cu = min(int((uv[a, 0] - u0) / cell), nu - 1)
         cv = min(int((uv[a, 1] - v0) / cell), nv - 1)
-        mask[a] = _near_segment(P, seg, ls, s, total, a, order, start, nv,
+        mask[a] = _near_segment(P, seg, s, ls, total, a, order, start, nv,
                                 max(cu - 1, 0), min(cu + 2, nu), max(cv - 1, 0), min(cv + 2, nv),
-                                separation, radius)
+                                lo % n, hi - lo, separation, radius)
     return mask
 
 
 @njit(cache=True)
-def _near_segment(P, seg, ls, s, total, a, order, start, nv, u_lo, u_hi, v_lo, v_hi,
-                  separation, radius):
-    """Whether a segment of the cells [u_lo, u_hi) x [v_lo, v_hi) at least `separation`
-    away from node a along the rod lies closer to it than `radius`."""
+def _lower_bound(order, begin, end, j):
+    """The first position in order[begin:end] (ascending) holding a value >= j."""
+    while begin < end:
+        m = (begin + end) // 2
+        if order[m] < j:
+            begin = m + 1
+        else:
+            end = m
+    return begin
+
+
+@njit(cache=True)
+def _near_segment(P, seg, s, ls, total, a, order, start, nv, u_lo, u_hi, v_lo, v_hi,
+                  j_lo, count, separation, radius):
+    """Whether a segment of the cells [u_lo, u_hi) x [v_lo, v_hi) with index in the cyclic
+    interval of `count` indices from j_lo, and at least `separation` away from node a along
+    the rod, lies closer to it than `radius`."""
+    n = P.shape[0]
+    j_hi = j_lo + count
     for iu in range(u_lo, u_hi):
         for iv in range(v_lo, v_hi):
             c = iu * nv + iv
-            for k in range(start[c], start[c + 1]):
-                j = order[k]
+            b, e = start[c], start[c + 1]
+            if b == e:
+                continue
+            p0 = _lower_bound(order, b, e, j_lo)
+            if j_hi <= n:                      # one piece: [j_lo, j_hi)
+                p1 = _lower_bound(order, b, e, j_hi)
+                q0 = q1 = 0
+            else:                              # wrapped: [j_lo, n) and [0, j_hi - n)
+                p1, q0, q1 = e, b, _lower_bound(order, b, e, j_hi - n)
+            for k in range(p0, p1 + q1 - q0):
+                j = order[k] if k < p1 else order[q0 + k - p1]
                 if _apart(s, ls, total, a, j) >= separation \
                         and math.sqrt(_segment_distance2(P, seg, a, j)) < radius:
                     return True
