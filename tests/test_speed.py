@@ -48,6 +48,24 @@ def test_polyline_distance_against_sampling():
         == pytest.approx(0.3, abs=1e-15)
 
 
+def test_pruned_group_distance_equals_every_pair():
+    """The lobe gap's pruned search (pieces of CHUNK segments, bounding boxes) returns the
+    minimum over every pair of polylines of the two groups, exactly."""
+    from hexatlas.engine.classify import CHUNK, _groups_distance
+    rng = np.random.default_rng(2)
+    for _ in range(40):
+        lines = []
+        for _ in range(int(rng.integers(2, 7))):
+            n = int(rng.choice([1, 2, CHUNK, CHUNK + 1, CHUNK + 2, int(rng.integers(3, 80))]))
+            start = rng.normal(size=3) * 2
+            lines.append(start + np.cumsum(rng.normal(size=(n, 3)) * 0.05, axis=0))
+        na = int(rng.integers(1, len(lines)))
+        Q = np.vstack(lines)
+        off = np.cumsum([0] + [len(x) for x in lines])
+        ref = min(polyline_distance(a, b) for a in lines[:na] for b in lines[na:])
+        assert _groups_distance(Q, off, na) == ref
+
+
 @pytest.mark.parametrize("path", [("star", "corner", 1 / 3), ("daisy", "corner", 2 / 3),
                                   ("line", "corner", 0.3), ("star", "corner+edge", 0.5)])
 def test_compiled_class_determinants_equal_the_matrices(path):

@@ -204,7 +204,8 @@ def _lobe_gap(P, first, last) -> float:
 def _groups_distance(Q, off, na):
     """min over polylines a < na and b >= na (Q[off[i]:off[i + 1]] each) of the
     segment-to-segment distance.  Each polyline is cut into pieces of CHUNK segments
-    (sharing their end nodes, so every segment lies in one piece); a pair of pieces whose
+    (sharing their end nodes, so every segment lies in one piece; a single node has no
+    segment and no piece, as in _polyline_distance); a pair of pieces whose
     bounding boxes lie farther apart than the best distance so far is skipped (a lower
     bound, so the minimum is unchanged), and the pieces' first nodes give a first best."""
     first = np.empty(Q.shape[0], dtype=np.int64)
@@ -212,7 +213,7 @@ def _groups_distance(Q, off, na):
     side = np.empty(Q.shape[0], dtype=np.int64)
     m = 0
     for r in range(off.shape[0] - 1):
-        for b in range(off[r], max(off[r + 1] - 1, off[r] + 1), CHUNK):
+        for b in range(off[r], off[r + 1] - 1, CHUNK):      # none for a single node
             first[m], last[m], side[m] = b, min(b + CHUNK, off[r + 1] - 1), r >= na
             m += 1
     lo = np.empty((m, 3))
