@@ -29,7 +29,11 @@ import os as _os
 # hexatlas solves many small dense systems; a multithreaded BLAS only adds overhead (and,
 # on a loaded machine, spin-waiting).  Keep it to one thread unless the user said otherwise
 # (effective when hexatlas is imported before numpy, as by the CLI and its workers).
-for _v in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+# When numpy was imported first, the environment comes too late: engine/blas.py then
+# limits the BLAS to one thread while a transition is computed.
+BLAS_THREADS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+USER_SET_BLAS_THREADS = any(_v in _os.environ for _v in BLAS_THREADS_VARS)
+for _v in BLAS_THREADS_VARS:
     _os.environ.setdefault(_v, "1")
 
 from .engine.section import stiffness_ratios, torsion_factor  # noqa: E402

@@ -95,3 +95,37 @@ def test_chunks_cover_every_task_once_in_order():
         assert [x for p in pieces for x in p] == todo
         assert max(len(p) for p in pieces) <= 8
     assert chunks([1], 4) == [[1]]
+
+
+_BLAS_PROBE = """
+import numpy
+from threadpoolctl import threadpool_info, threadpool_limits
+threadpool_limits(2)                    # numpy's BLAS started before hexatlas, two threads
+import hexatlas
+from hexatlas.engine.blas import single_threaded
+def threads():
+    return sorted({i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+@single_threaded
+def inside():
+    return threads()
+print(inside(), threads())
+"""
+
+
+@pytest.mark.parametrize("user_set", [False, True])
+def test_blas_one_thread_during_a_call_when_numpy_came_first(user_set):
+    """numpy imported before hexatlas (the environment variables come too late): the
+    engine's calls still run on one BLAS thread and give the threads back; a user who set
+    OPENBLAS_NUM_THREADS keeps them."""
+    import os
+    import subprocess
+    import sys
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    if user_set:
+        env["OPENBLAS_NUM_THREADS"] = "2"
+    out = subprocess.run([sys.executable, "-c", _BLAS_PROBE], env=env, capture_output=True,
+                         text=True, check=True).stdout.split("] [")
+    inside, after = out[0] + "]", "[" + out[1].strip()
+    assert after.endswith("2]")                     # numpy's threads, outside the call
+    assert inside == ("[2]" if user_set else "[1]")

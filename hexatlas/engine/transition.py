@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from .blas import single_threaded
 from .bvp import RK_ORDER, ReducedShooting, steps_for_tolerance
 from .classify import classify_features, shape_features
 from .continuation import (MOMENT_ZERO, ContinuationOptions, Event, RawPath,
@@ -107,6 +108,7 @@ def _estimate_errors(t: Transition, opts, final_only: bool = False):
     return out, failed
 
 
+@single_threaded
 def transition(state: str, load: str, kn: float, ring: Ring | None = None, tol: float = DEFAULT_TOL,
                snaps: bool = True, estimate_error: bool = True, left_sign: float = 1.0,
                relax_resolution: int = 48, snap_offset: float = 0.01, monitor: bool = True,
