@@ -159,3 +159,30 @@ def test_discrete_rod_hessian_matches_finite_differences(state, load, kn, free_T
     scale = np.abs(H_fd).max()
     assert np.abs(H - H_fd).max() < 1e-8 * scale
     assert np.abs(H - H.T).max() < 1e-9 * scale
+
+
+@pytest.mark.parametrize("free_T", [False, True])
+def test_tangent_block_eigenvalues_equal_the_projected_modes(free_T):
+    """The reduced Hessian's eigenvalues from the Householder tangent block (O(n^2)) equal
+    those of reduced_hessian_modes (projector and lifted constraint directions, a
+    different construction) and of the explicit null-space basis Z^T H Z."""
+    from hexatlas.engine.relax import DiscreteQuarter, project_onto, sample_elements, tangent_block
+    from hexatlas.engine.snaps import STABILITY_RESOLUTION
+    t = transition("star", "edge", 0.25, tol=1e-5, monitor=False)
+    problem, x = t.problem, t.snaps[0].point.x
+    dq = DiscreteQuarter(problem.model, STABILITY_RESOLUTION, problem.left_sign)
+    z = dq.pack(sample_elements(problem, dq, x), x[2], x[-1], free_T)
+    nz, Ti, gi, gs = dq.layout(free_T)
+    project_onto(z, dq.metric_inverse(free_T), dq.lens, Ti, x[-1], gi, 0.0, gs, 1e-13, dq.turns)
+    Hs, As, _ = dq._metric_hessian(z, x[-1], free_T, 1e-6)
+    Z = np.linalg.qr(As.T, mode="complete")[0][:, As.shape[0]:]
+    K = tangent_block(Hs, As)
+    assert K.shape == (nz - 3, nz - 3) and np.array_equal(K, K.T)
+    ev = np.linalg.eigvalsh(K)
+    scale = np.abs(ev).max()
+    assert np.abs(ev - np.linalg.eigvalsh(Z.T @ Hs @ Z)).max() < 1e-12 * scale
+    modes = dq.reduced_hessian_modes(z, x[-1], free_T)[0]
+    assert np.abs(ev - modes).max() < 1e-9 * scale
+    lam = dq.reduced_hessian_eigenvalues(z, x[-1], free_T, count=1)
+    assert lam[0] == pytest.approx(ev[0], abs=1e-12 * scale)
+    assert (lam[0] > 0) == (not free_T)     # the landing: stable at fixed T, not with T free

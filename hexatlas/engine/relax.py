@@ -563,10 +563,7 @@ class DiscreteQuarter:
         of its cost."""
         import scipy.linalg as sla
         Hs, As, _ = self._metric_hessian(z, T_fixed, free_T, eps)
-        Q = np.linalg.qr(As.T, mode="complete")[0]
-        Z = Q[:, As.shape[0]:]                    # the tangent space, orthonormal
-        K = Z.T @ Hs @ Z
-        K = 0.5 * (K + K.T)
+        K = tangent_block(Hs, As)
         if count is None or count >= K.shape[0]:
             return np.linalg.eigvalsh(K)
         return sla.eigh(K, eigvals_only=True, subset_by_index=[0, count - 1], driver="evr")
@@ -598,6 +595,60 @@ class DiscreteQuarter:
         H = 0.5 * (H + H.T)
         s = np.sqrt(minv)
         return (H * s[:, None]) * s[None, :], A * s[None, :], s
+
+
+@njit(cache=True)
+def tangent_block(H, A):
+    """Z^T H Z for an orthonormal basis Z of the null space of A (m, n), m << n: the
+    Householder reflections P_1..P_m of A^T's QR (Q = P_1 ... P_m, Z its last n - m columns)
+    applied to both sides of H, each a symmetric rank-2 update (O(n^2), where forming Z and
+    multiplying costs 2 n^3); symmetrised."""
+    m, n = A.shape
+    K = H.copy()
+    R = A.T.copy()
+    v = np.empty(n)
+    w = np.empty(n)
+    for j in range(m):
+        # the reflection P = I - tau v v^T that zeroes R[j+1:, j]
+        alpha = 0.0
+        for i in range(j, n):
+            alpha += R[i, j] * R[i, j]
+        alpha = math.sqrt(alpha)
+        if R[j, j] > 0:
+            alpha = -alpha
+        v[:] = 0.0
+        for i in range(j, n):
+            v[i] = R[i, j]
+        v[j] -= alpha
+        vv = 0.0
+        for i in range(j, n):
+            vv += v[i] * v[i]
+        if vv == 0.0:
+            continue
+        tau = 2.0 / vv
+        for c in range(j, m):                    # R <- P R
+            dot = 0.0
+            for i in range(j, n):
+                dot += v[i] * R[i, c]
+            for i in range(j, n):
+                R[i, c] -= tau * dot * v[i]
+        # K <- P K P = K - v w^T - w v^T + tau (v.w) v v^T with w = tau K v
+        for i in range(n):
+            acc = 0.0
+            for k in range(j, n):
+                acc += K[i, k] * v[k]
+            w[i] = tau * acc
+        vw = 0.0
+        for i in range(j, n):
+            vw += v[i] * w[i]
+        for i in range(n):
+            for k in range(n):
+                K[i, k] += -v[i] * w[k] - w[i] * v[k] + tau * vw * v[i] * v[k]
+    out = np.empty((n - m, n - m))
+    for i in range(n - m):
+        for k in range(n - m):
+            out[i, k] = 0.5 * (K[m + i, m + k] + K[m + k, m + i])
+    return out
 
 
 def sample_elements(problem, dq: DiscreteQuarter, x) -> np.ndarray:
