@@ -8,8 +8,8 @@ never a part; two writers never share a temporary file; a crash leaves at most a
 """
 from __future__ import annotations
 
+import itertools
 import os
-import tempfile
 from pathlib import Path
 
 __all__ = ["atomic_write", "DirectoryLock", "DirectoryBusy"]
@@ -18,9 +18,9 @@ __all__ = ["atomic_write", "DirectoryLock", "DirectoryBusy"]
 def atomic_write(path, data: str | bytes, durable: bool = True):
     """Replace `path` by `data` (str: UTF-8 text) atomically; durable: fsync it first (the
     sweep's point files are not: see sweep.store_point)."""
-    path = Path(path)
+    path = os.fspath(path)
     raw = data.encode() if isinstance(data, str) else bytes(data)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = _temporary_beside(path)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
@@ -34,6 +34,26 @@ def atomic_write(path, data: str | bytes, durable: bool = True):
         except OSError:
             pass
         raise
+
+
+_COUNTER = itertools.count()
+
+
+def _temporary_beside(path: str):
+    """(fd, name) of a new file `.<name>.<pid>.<n>.tmp` beside `path`, created with O_EXCL
+    (unique among processes by the pid, within one by the counter; a name left by a crashed
+    process of the same pid is skipped).  Mode 0666 less the umask, as open() gives, where
+    tempfile.mkstemp's 0600 left every output readable by its owner only; and without
+    mkstemp's random names, which cost a sweep's writing process ~0.3 ms per file."""
+    head, name = os.path.split(path)
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    for _ in range(1000):
+        tmp = os.path.join(head, f".{name}.{os.getpid()}.{next(_COUNTER)}.tmp")
+        try:
+            return os.open(tmp, flags, 0o666), tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"no free temporary name beside {path}")
 
 
 class DirectoryBusy(RuntimeError):

@@ -137,15 +137,23 @@ def store_point(out: Path, task: Task, result: dict, stored: dict | None = None)
                              f"({engine_id()}): run the same hexatlas on every worker and do not "
                              "change its source during a sweep")
     d = point_dir(Path(out), task)
-    d.mkdir(parents=True, exist_ok=True)
+    try:
+        os.mkdir(d)
+        fresh = True                  # nothing in it from an earlier computation
+    except FileExistsError:
+        fresh = False
+    except FileNotFoundError:
+        d.mkdir(parents=True, exist_ok=True)
+        fresh = False
     sizes = {}
     for name, text in result["files"].items():
         raw = text.encode()
-        atomic_write(d / name, raw, durable=False)
+        atomic_write(os.path.join(d, name), raw, durable=False)
         sizes[name] = len(raw)
-    for stale in d.glob("*.csv"):                            # from an earlier computation
-        if stale.name not in sizes:
-            stale.unlink(missing_ok=True)
+    if not fresh:
+        for stale in d.glob("*.csv"):                        # from an earlier computation
+            if stale.name not in sizes:
+                stale.unlink(missing_ok=True)
     s = {**result["summary"], "files": sizes}
     text = result.get("summary_text")           # made by compute_point, with these sizes
     # last: marks the point finished.  Not fsynced (neither are the files): the rename is
