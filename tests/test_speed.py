@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hexatlas.atlas.output import SHAPE_FLOAT_FORMAT, csv_text, shape_table
+from hexatlas.atlas.output import SHAPE_FLOAT_FORMAT, csv_text, shape_table, shape_text
 from hexatlas.atlas.sweep import chunks
 from hexatlas.engine.classify import polyline_distance
 from hexatlas.engine.continuation import tangent_and_sign
@@ -86,6 +86,41 @@ def test_csv_text_is_pandas_text():
     cols, rows = shape_table(t, t.final)
     assert csv_text(cols, rows, SHAPE_FLOAT_FORMAT) == \
         pd.DataFrame(rows, columns=cols).to_csv(index=False, float_format=SHAPE_FLOAT_FORMAT)
+    assert shape_text(t, t.final) == csv_text(cols, rows, SHAPE_FLOAT_FORMAT)
+
+
+def _percent_rows(X, ints):
+    return "".join(("%.12g," * X.shape[1] + "%d\n") % (*r, int(i)) for r, i in zip(X.tolist(), ints))
+
+
+def test_compiled_format_is_the_percent_operator():
+    """format_rows writes what "%.12g" writes: values at every scale (those outside
+    1e-11..1e12 are Python's), random bit patterns (subnormal, huge, nan, inf), powers of
+    ten and their neighbours, the carries 9.9999999999995e k, exact ties at the 12th digit
+    (half-even), signed zeros and negative integers."""
+    from hexatlas.atlas.fastformat import _POW10, _rows_kernel, format_rows, python_formatted
+    rng = np.random.default_rng(3)
+    blocks = [rng.normal(size=(3000, 3)) * scale
+              for scale in (1e-14, 1e-11, 1e-6, 1e-3, 0.2, 1.0, 30.0, 1e5, 1e11, 1e12, 1e15)]
+    blocks.append(rng.integers(0, 2**63, size=30000, dtype=np.int64).view(np.float64).reshape(-1, 3))
+    special = [-0.0, 0.0, np.inf, -np.inf, np.nan, 1e-11, 9.9999999999999e-12, 1234567890.125,
+               1234567890.375, 123456789012.5, 123456789013.5, 1.00000000000005]
+    for k in range(-15, 16):
+        p = 10.0 ** k
+        special += [p, np.nextafter(p, 0), np.nextafter(p, np.inf), 9.9999999999995 * p,
+                    9.99999999999949 * p, 9.99999999999951 * p]
+    for D in rng.integers(10**11, 10**12, 300):
+        special += [(D + 0.5) / 10**q for q in range(12)]          # ties, exact or nearly
+    special += [0.0] * (-len(special) % 3)
+    blocks.append(np.array(special).reshape(-1, 3))
+    for X in blocks:
+        ints = rng.integers(-30, 30, len(X))
+        assert format_rows(X, ints) == _percent_rows(X, ints)
+        # and by the kernel itself: it left to Python exactly the values python_formatted
+        # names (no fall-back to formatting the whole block in Python)
+        holes = _rows_kernel(np.ascontiguousarray(X), ints.astype(np.int64), _POW10)[1]
+        assert holes == python_formatted(X.ravel()).sum()
+    assert format_rows(np.empty((0, 3)), np.empty(0, dtype=int)) == ""
 
 
 def test_chunks_cover_every_task_once_in_order():

@@ -20,7 +20,7 @@ import numpy as np
 from .files import atomic_write
 
 __all__ = ["write_run", "write_path_files", "path_file_texts", "default_run_dir", "write_json",
-           "json_text", "shape_frame", "shape_table", "read_result", "csv_text", "SHAPE_FLOAT_FORMAT"]
+           "json_text", "shape_frame", "shape_table", "shape_text", "read_result", "csv_text", "SHAPE_FLOAT_FORMAT"]
 
 
 def default_run_dir(state: str, load: str, kn: float, made_in: str | None = None) -> Path:
@@ -106,8 +106,17 @@ def path_file_texts(t, shapes=("initial", "final", "saddle")) -> dict:
               "saddle": None if zero is None else zero.point}
     for which in shapes:
         if points[which] is not None:
-            out[f"shape_{which}.csv"] = csv_text(*shape_table(t, points[which]), SHAPE_FLOAT_FORMAT)
+            out[f"shape_{which}.csv"] = shape_text(t, points[which])
     return out
+
+
+def shape_text(t, point) -> str:
+    """The CSV of shape_table(t, point) with SHAPE_FLOAT_FORMAT, as csv_text writes it, by
+    the compiled formatter (fastformat.py: ~4x faster, the same bytes)."""
+    from .fastformat import format_rows
+    P = t.ring(point)
+    loop = np.repeat(np.arange(t.model.loops), len(P) // t.model.loops)
+    return "x,y,z,loop\n" + format_rows(P, loop)
 
 
 def write_path_files(t, out: Path, shapes=("initial", "final", "saddle")):
