@@ -328,10 +328,12 @@ def _drain(futures, out, progress, done, total, stored=None):
 
 def warm_up():
     """Load every compiled kernel a point uses (numba's on-disk cache: ~0.5-1 s per
-    process) by running two small transitions: one with a snap, one ending in an "8"."""
+    process) by running two small transitions, one with a snap, one ending in an "8", and
+    writing the second's point files (the shape formatter's kernel)."""
     from ..engine.transition import transition
+    from .output import path_file_texts
     transition("star", "edge", 0.25, tol=1e-4)
-    transition("daisy", "edge", 0.9, tol=1e-4)
+    path_file_texts(transition("daisy", "edge", 0.9, tol=1e-4), shapes=("final",))
 
 
 def run_chunk(tasks, files="all"):
