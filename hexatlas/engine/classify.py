@@ -81,26 +81,38 @@ def _one_loop(quarter: QuarterShape):
     """Points, unit tangents, whether a node lies on an edge (else on a corner) and a piece
     id per node of one closed loop: the quarter and its three mirror images (the second and
     the fourth run backwards), the closing node of each not repeated."""
-    P, T = quarter.p, _tangents(quarter.q)
-    segs = np.asarray(quarter.seg)
-    on_edge = np.array([k == "edge" for k in quarter.kinds])[segs]
-    nseg = int(segs.max()) + 1
-    m = len(P) - 1
-    fwd, back = slice(0, m), slice(m, 0, -1)
-    pts = np.concatenate([P[fwd] * _FLIPS[0], P[back] * _FLIPS[1], P[fwd] * _FLIPS[2], P[back] * _FLIPS[3]])
-    tans = np.concatenate([T[fwd] * _FLIPS[0], -(T[back] * _FLIPS[1]), T[fwd] * _FLIPS[2], -(T[back] * _FLIPS[3])])
-    edge = np.concatenate([on_edge[fwd], on_edge[back], on_edge[fwd], on_edge[back]])
-    piece = np.concatenate([segs[fwd], nseg + segs[back], 2 * nseg + segs[fwd], 3 * nseg + segs[back]])
-    return pts, tans, edge, piece
+    seg = np.ascontiguousarray(quarter.seg, dtype=np.int64)
+    on_edge = np.array([k == "edge" for k in quarter.kinds])
+    return _loop_kernel(np.ascontiguousarray(quarter.p, dtype=float),
+                        np.ascontiguousarray(quarter.q, dtype=float), seg, on_edge)
 
 
 #: the quarter's images: identity, mirror p2, mirror p2 and p3, mirror p3
-_FLIPS = np.array([[1, 1, 1], [1, -1, 1], [1, -1, -1], [1, 1, -1]])
+_FLIPS = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 1.0], [1.0, -1.0, -1.0], [1.0, 1.0, -1.0]])
 
 
-def _tangents(q):
-    q0, q1, q2, q3 = q.T
-    return 2 * np.stack([q1 * q3 + q0 * q2, q2 * q3 - q0 * q1, q0 * q0 + q3 * q3 - 0.5], axis=1)
+@njit(cache=True)
+def _loop_kernel(p, q, seg, on_edge):
+    m = p.shape[0] - 1
+    nseg = seg.max() + 1
+    P = np.empty((4 * m, 3))
+    Tn = np.empty((4 * m, 3))
+    edge = np.empty(4 * m, dtype=np.bool_)
+    piece = np.empty(4 * m, dtype=np.int64)
+    for img in range(4):
+        back = img % 2 == 1                    # images 1 and 3 run backwards
+        sign = -1.0 if back else 1.0           # ... and so do their tangents
+        for r in range(m):
+            i = m - r if back else r
+            q0, q1, q2, q3 = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+            t = (2.0 * (q1 * q3 + q0 * q2), 2.0 * (q2 * q3 - q0 * q1), 2.0 * (q0 * q0 + q3 * q3 - 0.5))
+            k = img * m + r
+            for c in range(3):
+                P[k, c] = p[i, c] * _FLIPS[img, c]
+                Tn[k, c] = sign * (t[c] * _FLIPS[img, c])
+            edge[k] = on_edge[seg[i]]
+            piece[k] = img * nseg + seg[i]
+    return P, Tn, edge, piece
 
 
 def _runs(mask):
@@ -122,13 +134,9 @@ def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Featu
     P, Tn, is_edge, _ = _one_loop(quarter)
     c = P.mean(axis=0)
     _, sv, Vt = np.linalg.svd(P - c, full_matrices=False)
-    normal = Vt[2]
     size = np.sqrt(sv[0] ** 2 / len(P)) * 2
-    planarity = float(np.max(np.abs((P - c) @ normal)) / max(size, 1e-12))
-    u, v = Vt[0], Vt[1]
-    ang = np.arctan2(Tn @ v, Tn @ u)
-    d = np.diff(np.concatenate([ang, ang[:1]]))
-    d = (d + np.pi) % (2 * np.pi) - np.pi          # turning from node i to i+1
+    height, d = _plane_turning(P, Tn, c, np.ascontiguousarray(Vt))
+    planarity = float(height / max(size, 1e-12))
     total = d.sum()
     sgn = 1.0 if total >= 0 else -1.0
     turning_number = int(round(abs(total) / (2 * np.pi))) * loops
@@ -151,16 +159,61 @@ def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Featu
                     overlap=float(ds[mask].sum() / ds.sum()))
 
 
+@njit(cache=True)
+def _plane_turning(P, Tn, c, Vt):
+    """(largest distance of the points P from the plane through c normal to Vt[2], the
+    turning d[i] of the tangents Tn projected on the plane (Vt[0], Vt[1]) from node i to
+    i + 1, cyclic, wrapped into [-pi, pi))."""
+    n = P.shape[0]
+    height = 0.0
+    ang = np.empty(n)
+    for i in range(n):
+        h = (P[i, 0] - c[0]) * Vt[2, 0] + (P[i, 1] - c[1]) * Vt[2, 1] + (P[i, 2] - c[2]) * Vt[2, 2]
+        height = max(height, abs(h))
+        ang[i] = math.atan2(Tn[i, 0] * Vt[1, 0] + Tn[i, 1] * Vt[1, 1] + Tn[i, 2] * Vt[1, 2],
+                            Tn[i, 0] * Vt[0, 0] + Tn[i, 1] * Vt[0, 1] + Tn[i, 2] * Vt[0, 2])
+    d = np.empty(n)
+    for i in range(n):
+        step = ang[(i + 1) % n] - ang[i]
+        d[i] = (step + math.pi) % (2.0 * math.pi) - math.pi
+    return height, d
+
+
 def _kind_runs(is_edge):
     """The maximal cyclic runs of equal kind: (first node, last node, on an edge) per run,
     in the order _runs lists them: the edge runs, then the corner runs, each from the node
     after the first one of the other kind (a run that wraps has last < first).  A loop of
     a single kind is one run starting at node 0."""
-    firsts, lasts, kinds = [], [], []
-    for kind in (True, False):
-        for run in _runs(is_edge == kind):
-            firsts.append(run[0]); lasts.append(run[-1]); kinds.append(kind)
-    return np.array(firsts, dtype=np.int64), np.array(lasts, dtype=np.int64), np.array(kinds, dtype=bool)
+    return _kind_runs_kernel(np.ascontiguousarray(is_edge, dtype=np.bool_))
+
+
+@njit(cache=True)
+def _kind_runs_kernel(is_edge):
+    n = is_edge.shape[0]
+    first = np.empty(n, dtype=np.int64)
+    last = np.empty(n, dtype=np.int64)
+    kind = np.empty(n, dtype=np.bool_)
+    r = 0
+    for k in (True, False):
+        start = -1                             # the first node of the other kind
+        for i in range(n):
+            if is_edge[i] != k:
+                start = i
+                break
+        if start == -1:                        # the whole loop is of this kind
+            first[r], last[r], kind[r] = 0, n - 1, k
+            r += 1
+            continue
+        inside = False
+        for step in range(1, n + 1):
+            i = (start + step) % n
+            if is_edge[i] == k and not inside:
+                first[r], kind[r], inside = i, k, True
+            elif is_edge[i] != k and inside:
+                last[r] = (i - 1) % n
+                r += 1
+                inside = False
+    return first[:r], last[:r], kind[:r]
 
 
 @njit(cache=True)
@@ -184,20 +237,55 @@ def _lobe_gap(P, first, last) -> float:
     """The closest approach of a figure 8's two lobes: the edge runs [first, last] (cyclic)
     grouped by their centroids around the two farthest apart, segment to segment between
     the groups; nan when the centroids coincide."""
-    n = len(P)
-    runs = [np.arange(a, b + 1) if b >= a else np.concatenate([np.arange(a, n), np.arange(b + 1)])
-            for a, b in zip(first, last)]
-    cents = np.array([P[r].mean(axis=0) for r in runs])
-    dist = np.linalg.norm(cents[:, None] - cents[None], axis=2)
-    i, j = np.unravel_index(np.argmax(dist), dist.shape)
-    if not dist[i, j] > 1e-3:
+    return float(_lobe_gap_kernel(np.ascontiguousarray(P, dtype=float), first, last))
+
+
+@njit(cache=True)
+def _lobe_gap_kernel(P, first, last):
+    n = P.shape[0]
+    nr = first.shape[0]
+    cents = np.zeros((nr, 3))
+    size = np.empty(nr, dtype=np.int64)
+    for r in range(nr):
+        size[r] = last[r] - first[r] + 1 if last[r] >= first[r] else n - first[r] + last[r] + 1
+        for step in range(size[r]):
+            i = (first[r] + step) % n
+            for c in range(3):
+                cents[r, c] += P[i, c]
+        for c in range(3):
+            cents[r, c] /= size[r]
+    best, bi, bj = -1.0, 0, 0                  # the two centroids farthest apart (first pair)
+    for i in range(nr):
+        for j in range(nr):
+            dd = math.sqrt((cents[i, 0] - cents[j, 0]) ** 2 + (cents[i, 1] - cents[j, 1]) ** 2
+                           + (cents[i, 2] - cents[j, 2]) ** 2)
+            if dd > best:
+                best, bi, bj = dd, i, j
+    if not best > 1e-3:
         return np.nan
-    grp = np.where(np.linalg.norm(cents - cents[i], axis=1) <= np.linalg.norm(cents - cents[j], axis=1), 0, 1)
-    A = [r for r, g in zip(runs, grp) if g == 0]
-    B = [r for r, g in zip(runs, grp) if g == 1]
-    idx = np.concatenate(A + B)
-    off = np.cumsum([0] + [len(r) for r in A + B])
-    return float(_groups_distance(np.ascontiguousarray(P[idx]), off, len(A)))
+    side = np.empty(nr, dtype=np.int64)        # 0: nearer the centroid bi (ties too), 1: bj
+    na = 0
+    for r in range(nr):
+        di = math.sqrt((cents[r, 0] - cents[bi, 0]) ** 2 + (cents[r, 1] - cents[bi, 1]) ** 2
+                       + (cents[r, 2] - cents[bi, 2]) ** 2)
+        dj = math.sqrt((cents[r, 0] - cents[bj, 0]) ** 2 + (cents[r, 1] - cents[bj, 1]) ** 2
+                       + (cents[r, 2] - cents[bj, 2]) ** 2)
+        side[r] = 0 if di <= dj else 1
+        na += side[r] == 0
+    Q = np.empty((size.sum(), 3))
+    off = np.zeros(nr + 1, dtype=np.int64)
+    m, g = 0, 0
+    for want in (0, 1):                        # group 0's runs first, each in its order
+        for r in range(nr):
+            if side[r] != want:
+                continue
+            for step in range(size[r]):
+                i = (first[r] + step) % n
+                Q[m, 0], Q[m, 1], Q[m, 2] = P[i, 0], P[i, 1], P[i, 2]
+                m += 1
+            g += 1
+            off[g] = m
+    return _groups_distance(Q, off, na)
 
 
 @njit(cache=True)
