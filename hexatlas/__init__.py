@@ -24,17 +24,12 @@ Quick start::
     t = hexatlas.transition("star", "corner", 1/3)
     t.final_state, t.barrier, t.path_frame()
 """
-import os as _os
-
 # hexatlas solves many small dense systems; a multithreaded BLAS only adds overhead (and,
-# on a loaded machine, spin-waiting).  Keep it to one thread unless the user said otherwise
-# (effective when hexatlas is imported before numpy, as by the CLI and its workers).
-# When numpy was imported first, the environment comes too late: engine/blas.py then
-# limits the BLAS to one thread while a transition is computed.
-BLAS_THREADS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-USER_SET_BLAS_THREADS = any(_v in _os.environ for _v in BLAS_THREADS_VARS)
-for _v in BLAS_THREADS_VARS:
-    _os.environ.setdefault(_v, "1")
+# on a loaded machine, spin-waiting).  engine/blas.py keeps it to one thread unless the
+# user said otherwise: through the environment, before numpy is imported (the CLI and its
+# workers import hexatlas first), and, when numpy came first, for the duration of each
+# transition.
+from .engine import blas as _blas  # noqa: E402,F401  (first: before numpy)
 
 from .engine.section import stiffness_ratios, torsion_factor  # noqa: E402
 from .engine.states import Ring, quarter_model, STATES, LOADS  # noqa: E402

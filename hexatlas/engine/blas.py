@@ -2,9 +2,9 @@
 
 The engine solves many small dense systems (3 x 3 to ~150 x 150), where a multithreaded BLAS
 only adds overhead: on this project's 2-core machine a snap path took 5-10 % longer with
-OpenBLAS's two threads.  hexatlas' import sets OPENBLAS_NUM_THREADS (and OMP_, MKL_) to 1
-unless the user set one, which works when hexatlas is imported before numpy (the CLI, the
-sweep's workers).  A program that imported numpy first has its BLAS threads already
+OpenBLAS's two threads.  This module, imported first by hexatlas' own import, sets
+OPENBLAS_NUM_THREADS (and OMP_, MKL_) to 1 unless the user set one, which works when
+hexatlas is imported before numpy (the CLI, the sweep's workers).  A program that imported numpy first has its BLAS threads already
 started; `single_threaded` then limits them to one for the duration of the call
 (threadpoolctl), and gives them back afterwards.  A user who set one of the variables
 keeps what they asked for.
@@ -12,8 +12,15 @@ keeps what they asked for.
 from __future__ import annotations
 
 import functools
+import os
 
-__all__ = ["single_threaded", "blas_limiter"]
+__all__ = ["single_threaded", "blas_limiter", "BLAS_THREADS_VARS", "USER_SET_BLAS_THREADS"]
+
+BLAS_THREADS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+#: whether the user set one of the variables (then nothing here changes the threads)
+USER_SET_BLAS_THREADS = any(v in os.environ for v in BLAS_THREADS_VARS)
+for _v in BLAS_THREADS_VARS:
+    os.environ.setdefault(_v, "1")
 
 _LIMITER = []          # [] not yet decided; [None]: nothing to limit; [controller]
 
@@ -23,7 +30,6 @@ def blas_limiter():
     thread, or None when there is nothing to limit (decided once per process, after
     scipy.linalg, which the engine uses, has loaded its own BLAS)."""
     if not _LIMITER:
-        from .. import USER_SET_BLAS_THREADS
         ctl = None
         if not USER_SET_BLAS_THREADS:
             import scipy.linalg  # noqa: F401  (its BLAS is one of those to limit)
