@@ -94,32 +94,38 @@ def _percent_rows(X, ints):
 
 
 def test_compiled_format_is_the_percent_operator():
-    """format_rows writes what "%.12g" writes: values at every scale (those outside
-    1e-11..1e12 are Python's), random bit patterns (subnormal, huge, nan, inf), powers of
-    ten and their neighbours, the carries 9.9999999999995e k, exact ties at the 12th digit
-    (half-even), signed zeros and negative integers."""
-    from hexatlas.atlas.fastformat import _POW10, _rows_kernel, format_rows, python_formatted
+    """format_rows writes what "%.12g" writes: values at every scale (down to 1e-300; the
+    tiny ones scaled in steps, those outside LOW..HIGH are Python's), random bit patterns
+    (subnormal, huge, nan, inf), powers of ten and their neighbours, the carries
+    9.9999999999995e k, exact ties at the 12th digit (half-even), signed zeros and
+    negative integers."""
+    from hexatlas.atlas.fastformat import HIGH, LOW, _POW10, _rows_kernel, format_rows
     rng = np.random.default_rng(3)
     blocks = [rng.normal(size=(3000, 3)) * scale
-              for scale in (1e-14, 1e-11, 1e-6, 1e-3, 0.2, 1.0, 30.0, 1e5, 1e11, 1e12, 1e15)]
+              for scale in (1e-300, 1e-200, 1e-40, 1e-17, 1e-14, 1e-11, 1e-6, 1e-3, 0.2, 1.0, 30.0,
+                            1e5, 1e11, 1e12, 1e15)]
     blocks.append(rng.integers(0, 2**63, size=30000, dtype=np.int64).view(np.float64).reshape(-1, 3))
     special = [-0.0, 0.0, np.inf, -np.inf, np.nan, 1e-11, 9.9999999999999e-12, 1234567890.125,
                1234567890.375, 123456789012.5, 123456789013.5, 1.00000000000005]
-    for k in range(-15, 16):
+    for k in list(range(-40, 16)) + [-100, -200, -280, -290]:
         p = 10.0 ** k
         special += [p, np.nextafter(p, 0), np.nextafter(p, np.inf), 9.9999999999995 * p,
                     9.99999999999949 * p, 9.99999999999951 * p]
     for D in rng.integers(10**11, 10**12, 300):
         special += [(D + 0.5) / 10**q for q in range(12)]          # ties, exact or nearly
+        special += [(D + 0.5) * 2.0**-60, (D + 0.5) * 1e-25]       # near ties, tiny
     special += [0.0] * (-len(special) % 3)
     blocks.append(np.array(special).reshape(-1, 3))
     for X in blocks:
         ints = rng.integers(-30, 30, len(X))
         assert format_rows(X, ints) == _percent_rows(X, ints)
-        # and by the kernel itself: it left to Python exactly the values python_formatted
-        # names (no fall-back to formatting the whole block in Python)
+        # and by the kernel itself: it leaves to Python only the values outside its range
+        # (and the non-finite ones), and at most one in 10^4 of those inside
         holes = _rows_kernel(np.ascontiguousarray(X), ints.astype(np.int64), _POW10)[1]
-        assert holes == python_formatted(X.ravel()).sum()
+        ax = np.abs(X.ravel())
+        outside = ~((ax >= LOW) & (ax < HIGH)) & (X.ravel() != 0)
+        assert outside[holes].sum() == outside.sum()
+        assert (~outside[holes]).sum() <= 1e-4 * X.size + 1
     assert format_rows(np.empty((0, 3)), np.empty(0, dtype=int)) == ""
 
 
