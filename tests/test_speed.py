@@ -99,7 +99,7 @@ def test_compiled_format_is_the_percent_operator():
     (subnormal, huge, nan, inf), powers of ten and their neighbours, the carries
     9.9999999999995e k, exact ties at the 12th digit (half-even), signed zeros and
     negative integers."""
-    from hexatlas.atlas.fastformat import HIGH, LOW, _POW10, _rows_kernel, format_rows
+    from hexatlas.atlas.fastformat import HIGH, LOW, _rows_kernel, format_rows
     rng = np.random.default_rng(3)
     blocks = [rng.normal(size=(3000, 3)) * scale
               for scale in (1e-300, 1e-200, 1e-40, 1e-17, 1e-14, 1e-11, 1e-6, 1e-3, 0.2, 1.0, 30.0,
@@ -121,7 +121,7 @@ def test_compiled_format_is_the_percent_operator():
         assert format_rows(X, ints) == _percent_rows(X, ints)
         # and by the kernel itself: it leaves to Python only the values outside its range
         # (and the non-finite ones), and at most one in 10^4 of those inside
-        holes = _rows_kernel(np.ascontiguousarray(X), ints.astype(np.int64), _POW10)[1]
+        holes = _rows_kernel(np.ascontiguousarray(X), ints.astype(np.int64))[1]
         ax = np.abs(X.ravel())
         outside = ~((ax >= LOW) & (ax < HIGH)) & (X.ravel() != 0)
         assert outside[holes].sum() == outside.sum()

@@ -49,19 +49,19 @@ LOW, HIGH = 1e-280, 1e12
 
 
 @njit(cache=True)
-def _scaled(ax, p, pow10):
+def _scaled(ax, p):
     """(hi, lo, exact): ax * 10^p as hi + lo.  Exact for p <= 22 (one two-product by the
     exact double 10^p); beyond, one product by 10^22 (or less) per step, each step's
     rounding left in lo: relative error ~1e-31, far below the 1e-12 the rounding needs."""
     if p <= 22:
-        hi, lo = _two_product(ax, pow10[p])
+        hi, lo = _two_product(ax, _POW10[p])
         return hi, lo, True
     hi, lo = ax, 0.0
     rem = p
     while rem > 0:
         k = min(rem, 22)
-        ph, pl = _two_product(hi, pow10[k])
-        pl += lo * pow10[k]
+        ph, pl = _two_product(hi, _POW10[k])
+        pl += lo * _POW10[k]
         hi = ph + pl                            # renormalised (fast two-sum)
         lo = pl - (hi - ph)
         rem -= k
@@ -69,14 +69,14 @@ def _scaled(ax, p, pow10):
 
 
 @njit(cache=True)
-def _digits12(ax, pow10):
+def _digits12(ax):
     """(D, e, ok) with D = round_half_even(ax * 10^(11 - e)) in [1e11, 1e12) and e the
     decimal exponent after rounding, for LOW <= ax < HIGH.  ok False: the scaled value
     lies too near a rounding boundary for an inexact product to decide (Python's)."""
     p = max(11 - int(math.floor(math.log10(ax))), 0)
     hi, lo, exact = 0.0, 0.0, True
     for _ in range(4):                          # log10 may be off by one at a power of ten
-        hi, lo, exact = _scaled(ax, p, pow10)
+        hi, lo, exact = _scaled(ax, p)
         if hi < 1e11 or (hi == 1e11 and lo < 0.0):
             p += 1
             continue
@@ -101,20 +101,20 @@ def _digits12(ax, pow10):
 
 
 @njit(cache=True)
-def _put_float(buf, k, x, pow10, dig):
-    """Write x as %.12g into buf at k (dig: room for 12 digits); returns the new k, or -1 - k after writing a hole
-    (the value is Python's to format)."""
+def _put_float(buf, k, x, dig):
+    """Write x as %.12g into buf at k (dig: room for 12 digits), or a hole byte where the
+    value is Python's to format; returns (the new k, whether x was written)."""
     if x == 0.0:
         if math.copysign(1.0, x) < 0:
             buf[k] = 45                         # '-'
             k += 1
         buf[k] = 48
-        return k + 1
+        return k + 1, True
     ax = abs(x)
-    D, e, ok = (np.int64(-1), 0, False) if not LOW <= ax < HIGH else _digits12(ax, pow10)
+    D, e, ok = (np.int64(-1), 0, False) if not LOW <= ax < HIGH else _digits12(ax)
     if not ok:                                  # nan too
         buf[k] = _HOLE
-        return -1 - (k + 1)
+        return k + 1, False
     if x < 0:
         buf[k] = 45
         k += 1
@@ -166,11 +166,11 @@ def _put_float(buf, k, x, pow10, dig):
         buf[k] = 48 + (ae // 10) % 10
         buf[k + 1] = 48 + ae % 10
         k += 2
-    return k
+    return k, True
 
 
 @njit(cache=True)
-def _rows_kernel(X, ints, pow10):
+def _rows_kernel(X, ints):
     """The CSV rows "x,y,...,i\\n" of the float columns X (n, m) and the int column ints
     (n,): (bytes, flat indices of the values left to Python, each a hole byte in order)."""
     n, m = X.shape
@@ -181,13 +181,10 @@ def _rows_kernel(X, ints, pow10):
     nh = 0
     for i in range(n):
         for j in range(m):
-            r = _put_float(buf, k, X[i, j], pow10, dig)
-            if r < 0:
-                k = -1 - r
+            k, written = _put_float(buf, k, X[i, j], dig)
+            if not written:
                 holes[nh] = i * m + j
                 nh += 1
-            else:
-                k = r
             buf[k] = 44                         # ','
             k += 1
         v = ints[i]
@@ -217,7 +214,7 @@ def format_rows(X, ints) -> str:
     the % operator writes them."""
     X = np.ascontiguousarray(X, dtype=np.float64)
     ints = np.ascontiguousarray(ints, dtype=np.int64)
-    raw, holes = _rows_kernel(X, ints, _POW10)
+    raw, holes = _rows_kernel(X, ints)
     text = raw.tobytes().decode("ascii")
     if not len(holes):
         return text

@@ -20,7 +20,8 @@ import numpy as np
 from .files import atomic_write
 
 __all__ = ["write_run", "write_path_files", "path_file_texts", "default_run_dir", "write_json",
-           "json_text", "shape_frame", "shape_table", "shape_text", "read_result", "csv_text", "SHAPE_FLOAT_FORMAT"]
+           "json_text", "shape_frame", "shape_table", "shape_text", "read_result", "csv_text",
+           "SHAPE_FLOAT_FORMAT"]
 
 
 def default_run_dir(state: str, load: str, kn: float, made_in: str | None = None) -> Path:
@@ -55,9 +56,7 @@ def write_json(path: Path, data: dict):
 
 def shape_table(t, point):
     """(columns, rows) of the whole-ring centreline at a path point: x, y, z, loop."""
-    P = t.ring(point)
-    n = len(P) // t.model.loops
-    loop = np.repeat(np.arange(t.model.loops), n)
+    P, loop = _ring_and_loop(t, point)
     return ["x", "y", "z", "loop"], [(a, b, c, k) for (a, b, c), k in zip(P.tolist(), loop.tolist())]
 
 
@@ -114,9 +113,13 @@ def shape_text(t, point) -> str:
     """The CSV of shape_table(t, point) with SHAPE_FLOAT_FORMAT, as csv_text writes it, by
     the compiled formatter (fastformat.py: ~4x faster, the same bytes)."""
     from .fastformat import format_rows
+    return "x,y,z,loop\n" + format_rows(*_ring_and_loop(t, point))
+
+
+def _ring_and_loop(t, point):
+    """The whole-ring centreline (m, 3) at a path point and each node's loop number."""
     P = t.ring(point)
-    loop = np.repeat(np.arange(t.model.loops), len(P) // t.model.loops)
-    return "x,y,z,loop\n" + format_rows(P, loop)
+    return P, np.repeat(np.arange(t.model.loops), len(P) // t.model.loops)
 
 
 def write_path_files(t, out: Path, shapes=("initial", "final", "saddle")):

@@ -137,14 +137,8 @@ def store_point(out: Path, task: Task, result: dict, stored: dict | None = None)
                              f"({engine_id()}): run the same hexatlas on every worker and do not "
                              "change its source during a sweep")
     d = point_dir(Path(out), task)
-    try:
-        os.mkdir(d)
-        fresh = True                  # nothing in it from an earlier computation
-    except FileExistsError:
-        fresh = False
-    except FileNotFoundError:
-        d.mkdir(parents=True, exist_ok=True)
-        fresh = False
+    fresh = not d.exists()            # then nothing in it from an earlier computation
+    d.mkdir(parents=True, exist_ok=True)
     sizes = {}
     for name, text in result["files"].items():
         raw = text.encode()

@@ -4,9 +4,9 @@ The engine solves many small dense systems (3 x 3 to ~150 x 150), where a multit
 only adds overhead: on this project's 2-core machine a snap path took 5-10 % longer with
 OpenBLAS's two threads.  This module, imported first by hexatlas' own import, sets
 OPENBLAS_NUM_THREADS (and OMP_, MKL_) to 1 unless the user set one, which works when
-hexatlas is imported before numpy (the CLI, the sweep's workers).  A program that imported numpy first has its BLAS threads already
-started; `single_threaded` then limits them to one for the duration of the call
-(threadpoolctl), and gives them back afterwards.  A user who set one of the variables
+hexatlas is imported before numpy (the CLI, the sweep's workers).  A program that imported
+numpy first has its BLAS threads already started; `single_threaded` then limits them to
+one for the duration of the call (threadpoolctl), and gives them back afterwards.  A user who set one of the variables
 keeps what they asked for.
 """
 from __future__ import annotations
@@ -22,23 +22,17 @@ USER_SET_BLAS_THREADS = any(v in os.environ for v in BLAS_THREADS_VARS)
 for _v in BLAS_THREADS_VARS:
     os.environ.setdefault(_v, "1")
 
-_LIMITER = []          # [] not yet decided; [None]: nothing to limit; [controller]
-
-
+@functools.cache
 def blas_limiter():
     """The threadpoolctl controller of the loaded BLAS libraries that run more than one
     thread, or None when there is nothing to limit (decided once per process, after
     scipy.linalg, which the engine uses, has loaded its own BLAS)."""
-    if not _LIMITER:
-        ctl = None
-        if not USER_SET_BLAS_THREADS:
-            import scipy.linalg  # noqa: F401  (its BLAS is one of those to limit)
-            from threadpoolctl import ThreadpoolController
-            found = ThreadpoolController().select(user_api="blas")
-            if any(lib.num_threads > 1 for lib in found.lib_controllers):
-                ctl = found
-        _LIMITER.append(ctl)
-    return _LIMITER[0]
+    if USER_SET_BLAS_THREADS:
+        return None
+    import scipy.linalg  # noqa: F401  (its BLAS is one of those to limit)
+    from threadpoolctl import ThreadpoolController
+    found = ThreadpoolController().select(user_api="blas")
+    return found if any(lib.num_threads > 1 for lib in found.lib_controllers) else None
 
 
 def single_threaded(fn):

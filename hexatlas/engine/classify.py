@@ -78,13 +78,13 @@ class Features:
 
 
 def _one_loop(quarter: QuarterShape):
-    """Points, unit tangents, whether a node lies on an edge (else on a corner) and a piece
-    id per node of one closed loop: the quarter and its three mirror images (the second and
-    the fourth run backwards), the closing node of each not repeated."""
-    seg = np.ascontiguousarray(quarter.seg, dtype=np.int64)
+    """Points, unit tangents and whether a node lies on an edge (else on a corner), per node
+    of one closed loop: the quarter and its three mirror images (the second and the fourth
+    run backwards), the closing node of each not repeated."""
     on_edge = np.array([k == "edge" for k in quarter.kinds])
     return _loop_kernel(np.ascontiguousarray(quarter.p, dtype=float),
-                        np.ascontiguousarray(quarter.q, dtype=float), seg, on_edge)
+                        np.ascontiguousarray(quarter.q, dtype=float),
+                        np.ascontiguousarray(quarter.seg, dtype=np.int64), on_edge)
 
 
 #: the quarter's images: identity, mirror p2, mirror p2 and p3, mirror p3
@@ -94,11 +94,9 @@ _FLIPS = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 1.0], [1.0, -1.0, -1.0], [1.0, 1
 @njit(cache=True)
 def _loop_kernel(p, q, seg, on_edge):
     m = p.shape[0] - 1
-    nseg = seg.max() + 1
     P = np.empty((4 * m, 3))
     Tn = np.empty((4 * m, 3))
     edge = np.empty(4 * m, dtype=np.bool_)
-    piece = np.empty(4 * m, dtype=np.int64)
     for img in range(4):
         back = img % 2 == 1                    # images 1 and 3 run backwards
         sign = -1.0 if back else 1.0           # ... and so do their tangents
@@ -111,27 +109,12 @@ def _loop_kernel(p, q, seg, on_edge):
                 P[k, c] = p[i, c] * _FLIPS[img, c]
                 Tn[k, c] = sign * (t[c] * _FLIPS[img, c])
             edge[k] = on_edge[seg[i]]
-            piece[k] = img * nseg + seg[i]
-    return P, Tn, edge, piece
-
-
-def _runs(mask):
-    """Maximal cyclic runs of True in a boolean array: list of index arrays."""
-    mask = np.asarray(mask, dtype=bool)
-    n = len(mask)
-    if mask.all():
-        return [np.arange(n)]
-    start = int(np.argmin(mask))          # a False position: start scanning after it
-    order = (np.arange(n) + start) % n
-    m = mask[order]
-    edges = np.diff(np.concatenate([[0], m.astype(np.int8), [0]]))
-    begins, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
-    return [order[b:e] for b, e in zip(begins, ends)]
+    return P, Tn, edge
 
 
 def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Features:
     """Features of the loop built from `quarter` (see the module docstring)."""
-    P, Tn, is_edge, _ = _one_loop(quarter)
+    P, Tn, is_edge = _one_loop(quarter)
     c = P.mean(axis=0)
     _, sv, Vt = np.linalg.svd(P - c, full_matrices=False)
     size = np.sqrt(sv[0] ** 2 / len(P)) * 2
@@ -150,7 +133,7 @@ def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Featu
     gap = np.nan
     eight_like = any(abs(e.mean() - ep) < EDGE_TOL for name, ep, _, _ in PROTOTYPES if name.endswith("-8"))
     if eight_like and edge_run.sum() >= 2:           # a figure-8 shape: its lobes' closest approach
-        gap = _lobe_gap(P, first[edge_run], last[edge_run])
+        gap = float(_lobe_gap(P, first[edge_run], last[edge_run]))
     mask, ds = overlap_mask(P, thickness)
     return Features(planarity=planarity, turning_number=turning_number,
                     edge_turning=float(e.mean()), edge_turning_spread=float(np.ptp(e)),
@@ -179,16 +162,12 @@ def _plane_turning(P, Tn, c, Vt):
     return height, d
 
 
+@njit(cache=True)
 def _kind_runs(is_edge):
     """The maximal cyclic runs of equal kind: (first node, last node, on an edge) per run,
-    in the order _runs lists them: the edge runs, then the corner runs, each from the node
-    after the first one of the other kind (a run that wraps has last < first).  A loop of
-    a single kind is one run starting at node 0."""
-    return _kind_runs_kernel(np.ascontiguousarray(is_edge, dtype=np.bool_))
-
-
-@njit(cache=True)
-def _kind_runs_kernel(is_edge):
+    the edge runs first, then the corner runs, each kind's from the node after the first
+    one of the other kind (a run that wraps has last < first).  A loop of a single kind
+    is one run starting at node 0."""
     n = is_edge.shape[0]
     first = np.empty(n, dtype=np.int64)
     last = np.empty(n, dtype=np.int64)
@@ -233,15 +212,11 @@ def _run_turning(d, first, last):
     return out
 
 
-def _lobe_gap(P, first, last) -> float:
+@njit(cache=True)
+def _lobe_gap(P, first, last):
     """The closest approach of a figure 8's two lobes: the edge runs [first, last] (cyclic)
     grouped by their centroids around the two farthest apart, segment to segment between
     the groups; nan when the centroids coincide."""
-    return float(_lobe_gap_kernel(np.ascontiguousarray(P, dtype=float), first, last))
-
-
-@njit(cache=True)
-def _lobe_gap_kernel(P, first, last):
     n = P.shape[0]
     nr = first.shape[0]
     cents = np.zeros((nr, 3))
@@ -257,8 +232,7 @@ def _lobe_gap_kernel(P, first, last):
     best, bi, bj = -1.0, 0, 0                  # the two centroids farthest apart (first pair)
     for i in range(nr):
         for j in range(nr):
-            dd = math.sqrt((cents[i, 0] - cents[j, 0]) ** 2 + (cents[i, 1] - cents[j, 1]) ** 2
-                           + (cents[i, 2] - cents[j, 2]) ** 2)
+            dd = _row_distance(cents, i, j)
             if dd > best:
                 best, bi, bj = dd, i, j
     if not best > 1e-3:
@@ -266,11 +240,7 @@ def _lobe_gap_kernel(P, first, last):
     side = np.empty(nr, dtype=np.int64)        # 0: nearer the centroid bi (ties too), 1: bj
     na = 0
     for r in range(nr):
-        di = math.sqrt((cents[r, 0] - cents[bi, 0]) ** 2 + (cents[r, 1] - cents[bi, 1]) ** 2
-                       + (cents[r, 2] - cents[bi, 2]) ** 2)
-        dj = math.sqrt((cents[r, 0] - cents[bj, 0]) ** 2 + (cents[r, 1] - cents[bj, 1]) ** 2
-                       + (cents[r, 2] - cents[bj, 2]) ** 2)
-        side[r] = 0 if di <= dj else 1
+        side[r] = 0 if _row_distance(cents, r, bi) <= _row_distance(cents, r, bj) else 1
         na += side[r] == 0
     Q = np.empty((size.sum(), 3))
     off = np.zeros(nr + 1, dtype=np.int64)
@@ -286,6 +256,12 @@ def _lobe_gap_kernel(P, first, last):
             g += 1
             off[g] = m
     return _groups_distance(Q, off, na)
+
+
+@njit(cache=True)
+def _row_distance(X, i, j):
+    """|X[i] - X[j]| for rows of three."""
+    return math.sqrt((X[i, 0] - X[j, 0]) ** 2 + (X[i, 1] - X[j, 1]) ** 2 + (X[i, 2] - X[j, 2]) ** 2)
 
 
 @njit(cache=True)
@@ -367,14 +343,14 @@ def _arclength(ls):
     return s, acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _apart(s, ls, total, a, j):
     """How far node a lies from the middle of segment j along the closed rod."""
     sep = abs(s[a] - (s[j] + 0.5 * ls[j]))
     return total - sep if total - sep < sep else sep
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _segment_distance2(P, seg, a, j):
     """Squared distance of node a to segment j (clamped projection)."""
     w0, w1, w2 = P[a, 0] - P[j, 0], P[a, 1] - P[j, 1], P[a, 2] - P[j, 2]

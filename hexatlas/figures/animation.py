@@ -19,7 +19,7 @@ import numpy as np
 from matplotlib import animation as manim
 
 from .drawing import LABEL_M, LOAD_COLOR, draw_path, extent, kn_label, path_tables, pi_axis, project, \
-    short_name, state_color, style
+    ring_axes, short_name, state_color, style
 from ..engine.states import state_title
 
 log = logging.getLogger("hexatlas.animation")
@@ -131,10 +131,7 @@ def animate_path(t, out_base: Path, n_frames: int = 80, fps: int = 15, mp4: bool
         axM.set_ylabel(LABEL_M)
         axM.legend(loc="best", frameon=False)
         marker, = axM.plot([], [], "o", color="k", ms=6, zorder=7)
-        axR.set_xlim(-lim, lim)
-        axR.set_ylim(-lim, lim)
-        axR.set_aspect("equal")
-        axR.set_axis_off()
+        ring_axes(axR, lim)
         line, = axR.plot([], [], color="0.15", lw=1.4)
         dots, = axR.plot([], [], "o", color=LOAD_COLOR, ms=5, mec="white", mew=0.5, zorder=5)
         label = axR.text(0.02, 0.02, "", transform=axR.transAxes, fontsize=9)
@@ -205,10 +202,7 @@ def animate_release(res, out_base: Path, fps: int = 12, mp4: bool = True, hold: 
         axE.set_xlabel("relaxation snapshot")
         axE.set_ylabel(r"$UL/GJ$")
         marker, = axE.plot([], [], "o", color="k", ms=6, zorder=7)
-        axR.set_xlim(-lim, lim)
-        axR.set_ylim(-lim, lim)
-        axR.set_aspect("equal")
-        axR.set_axis_off()
+        ring_axes(axR, lim)
         line, = axR.plot([], [], color="0.15", lw=1.3)
         over, = axR.plot([], [], color=OVERLAP_COLOR, lw=3.0, solid_capstyle="butt")
         label = axR.text(0.02, 0.02, "", transform=axR.transAxes, fontsize=9)

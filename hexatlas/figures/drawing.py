@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 from ..engine.states import state_title  # noqa: E402
 from . import savefig  # noqa: E402
 
-__all__ = ["STYLE", "style", "STATE_COLORS", "state_color", "shade", "LOAD_COLOR", "LABEL_T",
+__all__ = ["STYLE", "style", "ring_axes", "STATE_COLORS", "state_color", "shade", "LOAD_COLOR", "LABEL_T",
            "LABEL_M", "LABEL_U", "LABEL_KN", "kn_label", "short_name", "save", "project_iso",
            "project", "extent", "draw_ring", "inset_ring", "pi_axis", "path_tables", "draw_path",
            "band", "bands"]
@@ -129,6 +129,11 @@ def extent(P, view):
 def draw_ring(ax, P, loaded=None, view="top", color="k", lw=1.3, lim=None, ms=3.5):
     """A closed centreline P (m, 3) and its loading points (k, 3, optional) in `view`."""
     _ring_lines(ax, *_projected(P, loaded, view), color, lw, ms)
+    ring_axes(ax, lim)
+
+
+def ring_axes(ax, lim=None):
+    """Axes for a ring: equal aspect, no frame, limits -lim..lim in both (when given)."""
     ax.set_aspect("equal")
     if lim is not None:
         ax.set_xlim(-lim, lim)
