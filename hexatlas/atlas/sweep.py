@@ -29,6 +29,7 @@ exception in a point is a bug and stops the sweep (`PointError`, with the point 
 """
 from __future__ import annotations
 
+import gc
 import json
 import os
 import time
@@ -323,7 +324,10 @@ def _drain(futures, out, progress, done, total, stored=None):
 def warm_up():
     """Load every compiled kernel a point uses (numba's on-disk cache: ~0.5-1 s per
     process) by running two small transitions, one with a snap, one ending in an "8", and
-    writing the second's point files (the shape formatter's kernel)."""
+    writing the second's point files (the shape formatter's kernel); and scipy.optimize,
+    which the symmetry monitor's root finder needs at a path's first class crossing (~240
+    modules, 0.15-0.25 s, which each worker's first such point paid)."""
+    import scipy.optimize  # noqa: F401
     from ..engine.transition import transition
     from .output import path_file_texts
     transition("star", "edge", 0.25, tol=1e-4)
@@ -363,7 +367,19 @@ def _pool(jobs):
     import multiprocessing as mp
     ctx = mp.get_context()
     if ctx.get_start_method() == "fork":
-        warm_up()
+        # Python's recipe for a fork without exec (gc.freeze): no collection while the
+        # kernels load (~100k long-lived objects, which set off a full collection), then
+        # everything frozen before the fork, so that neither the workers nor this process
+        # scan those objects again.  Measured over the paper atlas: the parent's time in
+        # the collector went from 0.6 to 0.2-0.25 s
+        enabled = gc.isenabled()
+        gc.disable()
+        try:
+            warm_up()
+        finally:
+            if enabled:
+                gc.enable()
+        gc.freeze()
     return ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
 
 

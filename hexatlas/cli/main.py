@@ -197,6 +197,8 @@ def _do_sweep(spec, out, jobs, scheduler, force, quiet, retry_unresolved=False, 
 
 
 def _tables_and_map(spec, df, out, jobs=None):
+    import gc
+    gc.freeze()       # the modules and the sweep's table live on: the figures' collections skip them
     if spec.axis is not None:
         return _design_tables_and_maps(spec, df, out, jobs)
     from ..figures.plots import plot_phase_map
