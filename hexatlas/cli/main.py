@@ -108,20 +108,21 @@ def _human_summary(s, out) -> str:
 class _Progress:
     """A tqdm bar that moves per point: done/total, ETA and counts per outcome.
 
-    preload: a module imported in a background thread once the first point has come back
-    (the figure modules, ~0.7 s of matplotlib import): the workers are running by then (the
-    pool forks them when the points are submitted, before any returns), and this process
-    only waits for them, so the import overlaps the sweep instead of following it."""
+    preload: modules imported in a background thread once the first point has come back
+    (pandas, ~0.2 s, which the sweep's table needs at its end, and the figure modules, ~0.7 s
+    of matplotlib import): the workers are running by then (the pool forks them when the
+    points are submitted, before any returns), and this process only waits for them, so the
+    imports overlap the sweep instead of following it."""
 
-    def __init__(self, quiet: bool, desc: str, preload: str | None = None):
+    def __init__(self, quiet: bool, desc: str, preload: tuple = ()):
         self.quiet, self.desc, self.bar, self.counts = quiet, desc, None, {}
         self.preload = preload
 
     def __call__(self, row, done, total):
-        if row is not None and self.preload is not None:
+        if row is not None and self.preload:
             import threading
-            threading.Thread(target=_import_quietly, args=(self.preload,), daemon=True).start()
-            self.preload = None
+            threading.Thread(target=_import_quietly, args=self.preload, daemon=True).start()
+            self.preload = ()
         if self.quiet:
             return
         if self.bar is None:
@@ -141,13 +142,14 @@ class _Progress:
             self.bar.close()
 
 
-def _import_quietly(name):
-    """Import a module, ignoring any failure (the later import in the main thread reports it)."""
+def _import_quietly(*names):
+    """Import modules, ignoring any failure (the later import in the main thread reports it)."""
     import importlib
-    try:
-        importlib.import_module(name)
-    except Exception:                  # noqa: BLE001 - reported where the module is used
-        pass
+    for name in names:
+        try:
+            importlib.import_module(name)
+        except Exception:              # noqa: BLE001 - reported where the module is used
+            pass
 
 
 def _load_spec(path):
@@ -175,8 +177,8 @@ def _do_sweep(spec, out, jobs, scheduler, force, quiet, retry_unresolved=False, 
     from ..atlas.files import DirectoryBusy
     from ..atlas.sweep import MissingDependency, PointError, SchedulerError, run_sweep
     make_out_dir(out)
-    preload = None if not figures else ("hexatlas.figures.plots" if spec.axis is None
-                                        else "hexatlas.figures.design_map")
+    preload = ("pandas",) + (() if not figures else ("hexatlas.figures.plots" if spec.axis is None
+                                                     else "hexatlas.figures.design_map",))
     bar = _Progress(quiet, spec.name, preload)
     try:
         df = run_sweep(spec, out, jobs=jobs, scheduler=scheduler, force=force, progress=bar,
