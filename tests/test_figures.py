@@ -227,3 +227,43 @@ def test_family_figure_labels_its_curves(made):
     group_c, group_d = texts[c:d], texts[d:]
     assert {"0.2", "1/3", "\u2192 3-loop line"} <= set(group_c) and "\u2192 daisy" not in group_c
     assert {"1/3", "0.45", "\u2192 3-loop line", "\u2192 daisy"} <= set(group_d)
+
+
+def _two_format_figure():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(3, 2))
+    ax.plot([0, 1, 2], [0, 1, 0.5], label="a")
+    ax.set_xlabel(r"natural curvature $L\kappa_n/2\pi$")
+    ax.legend()
+    return fig, plt
+
+
+def test_savefigs_writes_the_bytes_savefig_writes(tmp_path):
+    """The formats drawn in forked processes are the files drawn one after the other."""
+    from hexatlas.figures import savefig, savefigs
+    fig, plt = _two_format_figure()
+    seq = [tmp_path / "seq.png", tmp_path / "seq.svg", tmp_path / "seq.pdf"]
+    for p in seq:
+        savefig(fig, p, dpi=60)
+    par = [tmp_path / "par.png", tmp_path / "par.svg", tmp_path / "par.pdf"]
+    savefigs(fig, par, dpi=60)
+    plt.close(fig)
+    for a, b in zip(seq, par):
+        assert a.read_bytes() == b.read_bytes() and len(a.read_bytes()) > 500
+
+
+def test_savefigs_redraws_a_file_whose_process_failed(tmp_path, monkeypatch):
+    """A forked draw that fails is drawn again in the calling process (and its error, if
+    there is one, raised there): no file goes missing silently."""
+    import sys
+    import hexatlas.figures as F
+    fig, plt = _two_format_figure()
+    monkeypatch.setattr(F, "_savefig_quietly", lambda *a: sys.exit(1))   # every child fails
+    paths = [tmp_path / "a.png", tmp_path / "b.svg"]
+    F.savefigs(fig, paths, dpi=60)
+    assert all(p.stat().st_size > 500 for p in paths)
+    with pytest.raises(OSError):                     # the error itself reaches the caller
+        F.savefigs(fig, [tmp_path / "c.png", tmp_path / "no" / "such" / "dir.svg"], dpi=60)
+    plt.close(fig)

@@ -23,7 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..engine.states import state_title  # noqa: E402
-from . import savefig  # noqa: E402
+from . import savefigs  # noqa: E402
 
 __all__ = ["STYLE", "style", "ring_axes", "STATE_COLORS", "state_color", "shade", "LOAD_COLOR", "LABEL_T",
            "LABEL_M", "LABEL_U", "LABEL_KN", "kn_label", "short_name", "save", "project_iso",
@@ -91,8 +91,7 @@ def kn_label(kn: float) -> str:
 def save(fig, out: Path, name: str) -> list:
     out.mkdir(parents=True, exist_ok=True)
     files = [out / f"{name}.png", out / f"{name}.svg"]
-    for f in files:
-        savefig(fig, f, bbox_inches="tight", pad_inches=0.05)
+    savefigs(fig, files, bbox_inches="tight", pad_inches=0.05)
     plt.close(fig)
     return files
 

@@ -10,7 +10,7 @@ import numpy as np
 from .drawing import (LABEL_KN, bands, draw_path, draw_ring, extent, inset_ring, path_tables, pi_axis,
                       state_color, style)
 from ..engine.states import state_title
-from . import savefig
+from . import savefig, savefigs
 
 __all__ = ["plot_run", "plot_phase_map"]
 
@@ -149,6 +149,5 @@ def plot_phase_map(df, paths: list, points_dir=None, ring=None, title=None, rg=N
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout(rect=(0, 0.06, 1, 0.97 if title else 1))
-    for p in paths:
-        savefig(fig, p, dpi=130)
+    savefigs(fig, paths, dpi=130)
     plt.close(fig)

@@ -11,7 +11,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 
 from ..engine.states import STATE_NAMES, state_title  # noqa: E402
-from . import savefig  # noqa: E402
+from . import savefigs  # noqa: E402
 from .drawing import LABEL_KN, STATE_COLORS, style  # noqa: E402
 
 __all__ = ["plot_eigenvalues", "plot_mode", "plot_stability_map"]
@@ -24,8 +24,7 @@ STATE_BAND_COLORS = {k: STATE_COLORS[v] for k, v in STATE_NAMES.items() if v in 
 
 def _save(fig, paths):
     """Byte-stable files (figures.savefig: no date or software stamp, fixed SVG salt)."""
-    for p in paths:
-        savefig(fig, p, dpi=110)
+    savefigs(fig, paths, dpi=110)
     plt.close(fig)
 
 
