@@ -216,3 +216,16 @@ def test_refine_third_outcome_and_batched_probes():
     for _, b in one.iterrows():
         exact = 0.1 * b.h_over_t - (0.15 if b.outcome_below == "a" else 0.12)
         assert b.kn_below < exact <= b.kn_above and b.kn_above - b.kn_below <= 1e-4
+
+
+def test_design_limits_drawn_as_a_rerun_reads_them(grid_run, tmp_path):
+    """The stability limits a fresh run computes are the numbers it writes (and a rerun
+    reads back), so that the maps of a fresh run and of a rerun are the same bytes."""
+    from hexatlas.atlas.grid import design_tables
+    spec = parse_spec(__import__("tomllib").loads(GRID))
+    df = pd.read_csv(grid_run / "transitions.csv")
+    _, fresh = design_tables(spec, df, tmp_path, 1)              # computed: no file yet
+    assert (tmp_path / "stability_limits.csv").exists()
+    _, again = design_tables(spec, df, tmp_path, 1)              # read from the file
+    pd.testing.assert_frame_equal(fresh.reset_index(drop=True), again.reset_index(drop=True),
+                                  check_exact=True)

@@ -165,4 +165,8 @@ def design_tables(spec, df, out, jobs: int = 1):
     if limits is None:
         limits = limits_table(states, spec.axis, spec.ring, jobs)
         atomic_write(f, limits.to_csv(index=False, float_format="%.6f", lineterminator="\n"))
+        # the figures draw the limits as written, as a later run reads them: the same files
+        # from a fresh run and a rerun (drawn at full precision, a fresh run's curves moved
+        # in the 6th digit and every map's bytes changed)
+        limits = pd.read_csv(f)
     return rg, limits
