@@ -138,17 +138,20 @@ def store_point(out: Path, task: Task, result: dict, stored: dict | None = None)
                              f"({engine_id()}): run the same hexatlas on every worker and do not "
                              "change its source during a sweep")
     d = point_dir(Path(out), task)
-    fresh = not d.exists()            # then nothing in it from an earlier computation
-    d.mkdir(parents=True, exist_ok=True)
+    if d.exists():
+        # an earlier computation's files go first, its summary before the rest (the point
+        # counts as unfinished until the new summary lands), so that every new file lands
+        # on a free name: ext4 flushes a file renamed over an existing one (~0.5 ms a file),
+        # which made a forced rerun of the paper atlas wait 1.6 s in this process
+        for old in [d / "summary.json", *d.glob("*.csv")]:
+            old.unlink(missing_ok=True)
+    else:
+        d.mkdir(parents=True, exist_ok=True)
     sizes = {}
     for name, text in result["files"].items():
         raw = text.encode()
         atomic_write(os.path.join(d, name), raw, durable=False)
         sizes[name] = len(raw)
-    if not fresh:
-        for stale in d.glob("*.csv"):                        # from an earlier computation
-            if stale.name not in sizes:
-                stale.unlink(missing_ok=True)
     s = {**result["summary"], "files": sizes}
     text = result.get("summary_text")           # made by compute_point, with these sizes
     # last: marks the point finished.  Not fsynced (neither are the files): the rename is
