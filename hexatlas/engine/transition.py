@@ -215,7 +215,15 @@ MAX_REFINEMENTS = 2
 
 def _follow_history(t: Transition, opts, relax_resolution, snap_offset):
     problem = t.problem
-    dq = DiscreteQuarter(t.model, relax_resolution, problem.left_sign)
+    made = []
+
+    def dq():
+        """The relaxation's discrete rod, made at the first snap or release (~0.07 ms,
+        which a path without either does not need)."""
+        if not made:
+            made.append(DiscreteQuarter(t.model, relax_resolution, problem.left_sign))
+        return made[0]
+
     path = t.connected
     fold_opts = ContinuationOptions(**{**opts.__dict__, "stop_on_fold": True})
     for _ in range(MAX_SNAPS + 1):
@@ -230,7 +238,7 @@ def _follow_history(t: Transition, opts, relax_resolution, snap_offset):
         f = CountingProblem(problem)
         try:
             nudge = point_on_step(f, fold.point, 0.02, opts)
-            landing = land(problem, dq, fold.point, nudge, snap_offset, opts)
+            landing = land(problem, dq(), fold.point, nudge, snap_offset, opts)
             t.snaps.append(landing)
             path = continue_path(problem, landing.point.x, fold_opts, direction=landing.point.tangent,
                                  arclength0=fold.point.arclength)
@@ -278,13 +286,14 @@ def _check_final_branch(t: Transition, opts) -> dict:
 
 def _name_final(t: Transition, dq):
     """Release the ring at T = pi if it still carries a moment there, then name the
-    unloaded configuration."""
+    unloaded configuration.  dq: a callable giving the discrete rod of the release, or
+    None (no release: the connected path's end as it is)."""
     end = t.final
     m = t.model
     scale = max(1.0, abs(m.Mn), 2 * math.pi * m.a) * m.loops
     if dq is not None and abs(end.M) > 1e-7 * scale:
         try:
-            end, lam, _ = release(t.problem, dq, end)
+            end, lam, _ = release(t.problem, dq(), end)
         except SnapError as exc:
             raise SnapError(f"release at T = pi: {exc}") from None
         t.released = True
