@@ -45,7 +45,11 @@ if os.environ.get("BENCH_PATHS"):                      # e.g. BENCH_PATHS=5,6 fo
     RESULTS = HERE / "build" / "results-partial"
 QUICK = os.environ.get("BENCH_QUICK", "") not in ("", "0")
 HEX_TOLS = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12]
-HEX_REPS = 3
+#: hexatlas runs per setting and repetition (the median is reported).  3 until the fourth
+#: throughput round: a path takes 3-15 ms, shorter than this host's bursts of slowness, so a
+#: median of 3 moved with them (two repetitions of one setting differed by 26 % in the
+#: median, 82 % at most); 11 runs cost about 10 s per repetition
+HEX_REPS = 11
 AUTO_NTST = [5, 10, 20] if QUICK else [5, 10, 20, 40, 80]
 AUTO_REP2_MAX_NTST = 10
 SCIPY_TOLS = [1e-3, 1e-4, 1e-5] if QUICK else [1e-3, 1e-4, 1e-5, 1e-6]
