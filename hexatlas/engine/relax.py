@@ -564,9 +564,12 @@ class DiscreteQuarter:
         import scipy.linalg as sla
         Hs, As, _ = self._metric_hessian(z, T_fixed, free_T, eps)
         K = tangent_block(Hs, As)
+        if not np.isfinite(K).all():           # checked once here, not again inside eigh
+            raise np.linalg.LinAlgError("the reduced Hessian is not finite")
         if count is None or count >= K.shape[0]:
             return np.linalg.eigvalsh(K)
-        return sla.eigh(K, eigvals_only=True, subset_by_index=[0, count - 1], driver="evr")
+        return sla.eigh(K, eigvals_only=True, subset_by_index=[0, count - 1], driver="evr",
+                        check_finite=False)
 
     def reduced_hessian_modes(self, z, T_fixed, free_T=False, eps=1e-6):
         """(eigenvalues (k,), modes (nz, k)) of the reduced Hessian, ascending; each mode is

@@ -47,6 +47,14 @@ class Landing:
 STABILITY_RESOLUTION = 16
 
 
+#: gradient tolerance (energy metric) of the relaxations that land and release: the relaxed
+#: state only seeds the Newton polish on the continuous model, from which the discrete rod
+#: differs by its own discretization error (~1e-3); at 1e-6 the state is within ~1e-5 of the
+#: discrete minimum (the smallest curvature of a landing is O(0.1)).  The last ~30 % of a
+#: relaxation to 1e-9 went to digits the polish replaces (measured on the atlas's landings)
+RELAX_GTOL = 1e-6
+
+
 def stability_eigenvalue(problem, x, free_T: bool = False) -> float:
     """Smallest eigenvalue of the reduced Hessian of the discrete rod at the continuous
     solution x (sampled on STABILITY_RESOLUTION elements per edge and projected onto the
@@ -77,7 +85,7 @@ def land(problem, dq: DiscreteQuarter, start: PathPoint, nudge: PathPoint, offse
     for _ in range(max_tries):
         T1 = start.T + offset
         z0 = dq.pack(k_el, g, T1, False)
-        rel = dq.relax(z0, T1, False)
+        rel = dq.relax(z0, T1, False, gtol=RELAX_GTOL)
         if not rel.converged:
             reason = f"relaxation at T = {T1:.6g} did not converge ({rel.residual:.2e})"
             offset *= 3.0
@@ -139,7 +147,7 @@ def release(problem, dq: DiscreteQuarter, end: PathPoint, opts: ContinuationOpti
     m = problem.model
     k_el = sample_elements(problem, dq, end.x)
     z0 = dq.pack(k_el, end.x[2], end.T, True)
-    rel = dq.relax(z0, end.T, True)
+    rel = dq.relax(z0, end.T, True, gtol=RELAX_GTOL)
     if not rel.converged:
         raise SnapError(f"release relaxation did not converge ({rel.residual:.2e})")
     kz, gz, Tz = dq.unpack(rel.z, end.T, True)

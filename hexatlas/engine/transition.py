@@ -279,9 +279,15 @@ def _check_final_branch(t: Transition, opts) -> dict:
                ok=bool(dist < 1e-6 and not folds and lam > 0),
                message="backward branch from pi reaches the landing state, stable, no fold"
                if dist < 1e-6 and not folds and lam > 0 else
-               f"backward branch from pi: landing distance {dist:.2e} (limit 1e-6), {len(folds)} folds"
-               f" or branch points, eigenvalue at pi {lam:.3g}")
+               f"backward branch from pi: landing distance {_distance_text(dist)} (limit 1e-6), "
+               f"{len(folds)} folds or branch points, eigenvalue at pi {lam:.3g}")
     return out
+
+
+def _distance_text(dist: float) -> str:
+    """A distance for a message: below 1e-12 it is round-off (its digits change with the
+    order of floating-point operations, and a committed table would change with them)."""
+    return "below 1e-12" if dist < 1e-12 else f"{dist:.2e}"
 
 
 def _name_final(t: Transition, dq):
