@@ -155,18 +155,12 @@ def design_tables(spec, df, out, jobs: int = 1):
     atomic_write(out / "ranges.csv", rg.to_csv(index=False, float_format="%.4f", lineterminator="\n"))
     states = list(dict.fromkeys(r.state for r in spec.states))
     f = out / "stability_limits.csv"
-    limits = None
-    if f.exists():
-        old = pd.read_csv(f)
-        want = {(s, format_value(p, v)) for s in states for v in spec.axis.values}
-        have = {(s, format_value(p, v)) for s, v in zip(old.state, old[p])}
-        if want <= have:
-            limits = old[[(s, format_value(p, v)) in want for s, v in zip(old.state, old[p])]]
-    if limits is None:
+    want = {(s, format_value(p, v)) for s in states for v in spec.axis.values}
+    old = pd.read_csv(f) if f.exists() else None
+    if old is None or not want <= {(s, format_value(p, v)) for s, v in zip(old.state, old[p])}:
         limits = limits_table(states, spec.axis, spec.ring, jobs)
         atomic_write(f, limits.to_csv(index=False, float_format="%.6f", lineterminator="\n"))
-        # the figures draw the limits as written, as a later run reads them: the same files
-        # from a fresh run and a rerun (drawn at full precision, a fresh run's curves moved
-        # in the 6th digit and every map's bytes changed)
-        limits = pd.read_csv(f)
-    return rg, limits
+        # read back like a rerun: the figures draw the limits as written (drawn at full
+        # precision, a fresh run's curves moved in the 6th digit and every map's bytes)
+        old = pd.read_csv(f)
+    return rg, old[[(s, format_value(p, v)) in want for s, v in zip(old.state, old[p])]]

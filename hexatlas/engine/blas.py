@@ -6,8 +6,8 @@ OpenBLAS's two threads.  This module, imported first by hexatlas' own import, se
 OPENBLAS_NUM_THREADS (and OMP_, MKL_) to 1 unless the user set one, which works when
 hexatlas is imported before numpy (the CLI, the sweep's workers).  A program that imported
 numpy first has its BLAS threads already started; `single_threaded` then limits them to
-one for the duration of the call (threadpoolctl), and gives them back afterwards.  A user who set one of the variables
-keeps what they asked for.
+one for the duration of the call (threadpoolctl), and gives them back afterwards.  A user
+who set one of the variables keeps what they asked for.
 """
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ BLAS_THREADS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS
 USER_SET_BLAS_THREADS = any(v in os.environ for v in BLAS_THREADS_VARS)
 for _v in BLAS_THREADS_VARS:
     os.environ.setdefault(_v, "1")
+
 
 @functools.cache
 def blas_limiter():

@@ -13,6 +13,7 @@ The final state is named from that unloaded configuration's shape (classify.py).
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 
@@ -215,15 +216,9 @@ MAX_REFINEMENTS = 2
 
 def _follow_history(t: Transition, opts, relax_resolution, snap_offset):
     problem = t.problem
-    made = []
-
-    def dq():
-        """The relaxation's discrete rod, made at the first snap or release (~0.07 ms,
-        which a path without either does not need)."""
-        if not made:
-            made.append(DiscreteQuarter(t.model, relax_resolution, problem.left_sign))
-        return made[0]
-
+    # the relaxation's discrete rod, made at the first snap or release (~0.07 ms, which a
+    # path without either does not need)
+    dq = functools.cache(lambda: DiscreteQuarter(t.model, relax_resolution, problem.left_sign))
     path = t.connected
     fold_opts = ContinuationOptions(**{**opts.__dict__, "stop_on_fold": True})
     for _ in range(MAX_SNAPS + 1):
