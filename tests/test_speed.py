@@ -78,6 +78,36 @@ def test_compiled_class_determinants_equal_the_matrices(path):
             assert a[k] == pytest.approx(b[k], abs=1e-11)
 
 
+@pytest.mark.parametrize("path", [("star", "corner", 0.5), ("line", "corner+edge", 0.2),
+                                  ("daisy", "edge", 0.9)])
+def test_full_initials_are_the_initial_states(path):
+    """The compiled left-end states of many solutions at once equal the reduced problem's
+    initial_state (k and q) per solution, bit for bit, force and position zero."""
+    problem = transition(*path, tol=1e-4, snaps=False, monitor=False).problem
+    X = np.random.default_rng(3).normal(scale=3.0, size=(50, 4))
+    Y = problem.full_initials(X)
+    for x, y in zip(X, Y):
+        y0, _ = problem.initial_state(x)
+        assert np.array_equal(y[3:6], y0[:3]) and np.array_equal(y[9:13], y0[3:7])
+        assert not y[0:3].any() and not y[6:9].any()
+
+
+@pytest.mark.parametrize("path", [("star", "corner", 1 / 3), ("line", "corner", 0.3),
+                                  ("eight", "edge", 1.0), ("daisy", "edge", 0.6)])
+def test_shape_features_overlap_is_overlap_mask(path):
+    """shape_features grids the loop in its SVD plane; overlap_mask in the plane of the
+    eigenvectors of the covariance.  Any orthonormal basis of the plane gives the same
+    mask, so the overlap fraction is the same."""
+    from hexatlas.engine.classify import loop_overlap, overlap_mask, shape_features
+    from hexatlas.engine.shapes import quarter_shape
+    t = transition(*path, tol=1e-5, monitor=False)
+    shp = quarter_shape(t.problem, t.final.x, 96)
+    for thickness in (t.model.ring.thickness, 0.01, 0.05):
+        mask, ds = overlap_mask(loop_overlap(shp, thickness)[0], thickness)
+        feat = shape_features(shp, t.model.loops, thickness)
+        assert feat.overlap == pytest.approx(ds[mask].sum() / ds.sum(), abs=1e-14)
+
+
 def test_csv_text_is_pandas_text():
     t = transition("eight", "edge", 0.7)
     for which in ("history", "connected"):

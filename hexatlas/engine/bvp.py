@@ -186,6 +186,23 @@ def evaluate_reduced(x, prescribed, left_sign, loops, U0, xi, k0, nsteps, a, b, 
 
 
 @njit(cache=True)
+def full_initial_states(X, prescribed, left_sign):
+    """The general model's left-end states (m, 13) for the reduced solutions X (m, 4):
+    k = (x0, x1, x2 or 0), q = (cos g/2, 0, 0, sin g/2) with g = left_sign T (prescribed
+    left end) or x2, position and force zero (ReducedShooting.initial_state, k and q)."""
+    Y = np.zeros((X.shape[0], 13))
+    for i in range(X.shape[0]):
+        Y[i, 3], Y[i, 4] = X[i, 0], X[i, 1]
+        if prescribed:
+            g = left_sign * X[i, 3]
+            Y[i, 5] = X[i, 2]
+        else:
+            g = X[i, 2]
+        Y[i, 9], Y[i, 12] = math.cos(0.5 * g), math.sin(0.5 * g)
+    return Y
+
+
+@njit(cache=True)
 def newton_reduced(x0, cvec, cval, use_M, tol, max_iter, contraction, prescribed, left_sign,
                    loops, U0, xi, k0, nsteps, a, b, Mn, RA, RB, turns=1.0):
     """Newton on [H(x); c(x)] = 0 for the reduced problem, compiled.  c(x) = cvec . x - cval,
@@ -530,11 +547,12 @@ class ReducedShooting:
 
     def full_initial(self, x):
         """The general model's left-end state (13,) for this reduced solution."""
-        y0, _ = self.initial_state(x)
-        full = np.zeros(13)
-        full[3:6] = y0[:3]
-        full[9:13] = y0[3:7]
-        return full
+        return self.full_initials(np.asarray(x, float)[None, :])[0]
+
+    def full_initials(self, X):
+        """full_initial for each row of X (m, n+1), in one compiled call: (m, 13)."""
+        return full_initial_states(np.ascontiguousarray(X, dtype=float),
+                                   self.model.left_prescribed, float(self.left_sign))
 
     def trajectory(self, x, n_out: int | None = None):
         """States along the quarter, positions by quadrature, p(0) = (0, y0, 0) with

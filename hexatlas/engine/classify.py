@@ -134,7 +134,9 @@ def shape_features(quarter: QuarterShape, loops: int, thickness: float) -> Featu
     eight_like = any(abs(e.mean() - ep) < EDGE_TOL for name, ep, _, _ in PROTOTYPES if name.endswith("-8"))
     if eight_like and edge_run.sum() >= 2:           # a figure-8 shape: its lobes' closest approach
         gap = float(_lobe_gap(P, first[edge_run], last[edge_run]))
-    mask, ds = overlap_mask(P, thickness)
+    # the overlap in the plane of the SVD's two leading axes (overlap_mask's grid works in
+    # any orthonormal basis of the principal plane)
+    mask, ds = _overlap(P, np.ascontiguousarray(Vt[:2]), OVERLAP_SEPARATION, float(thickness))
     return Features(planarity=planarity, turning_number=turning_number,
                     edge_turning=float(e.mean()), edge_turning_spread=float(np.ptp(e)),
                     corner_turning=float(k.mean()), corner_turning_spread=float(np.ptp(k)),
@@ -394,12 +396,35 @@ def overlap_mask(P, thickness: float, separation: float = OVERLAP_SEPARATION):
     half the longest segment wide, so every segment within `thickness` of a node has its
     midpoint in the 3 x 3 cells around the node's (projection only shortens distances).
     About O(n) for a rod much thinner than the ring, where node_gaps is O(n^2)."""
-    P, seg, ls, ds = _segments(P)
+    P = np.ascontiguousarray(P, dtype=float)
     X = P - P.mean(axis=0)
     axes = np.linalg.eigh(X.T @ X)[1]              # ascending: the last two span the plane
-    uv = np.ascontiguousarray(X @ axes[:, 1:])
-    mid = np.ascontiguousarray(uv + 0.5 * (seg @ axes[:, 1:]))
-    return _within(P, seg, ls, uv, mid, float(separation), float(thickness)), ds
+    return _overlap(P, np.ascontiguousarray(axes[:, 1:].T), float(separation), float(thickness))
+
+
+@njit(cache=True)
+def _overlap(P, plane, separation, radius):
+    """overlap_mask's (mask, ds) for the closed polyline P (n, 3) given its principal
+    plane's axes plane (2, 3): the segments, their lengths and the plane coordinates of
+    the nodes and segment midpoints made here, then _within."""
+    n = P.shape[0]
+    seg = np.empty((n, 3))
+    ls = np.empty(n)
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        for c in range(3):
+            seg[i, c] = P[j, c] - P[i, c]
+        ls[i] = math.sqrt(seg[i, 0] * seg[i, 0] + seg[i, 1] * seg[i, 1] + seg[i, 2] * seg[i, 2])
+    ds = np.empty(n)
+    uv = np.empty((n, 2))
+    mid = np.empty((n, 2))
+    for i in range(n):
+        ds[i] = 0.5 * (ls[i] + ls[i - 1])
+        for r in range(2):
+            u = P[i, 0] * plane[r, 0] + P[i, 1] * plane[r, 1] + P[i, 2] * plane[r, 2]
+            uv[i, r] = u
+            mid[i, r] = u + 0.5 * (seg[i, 0] * plane[r, 0] + seg[i, 1] * plane[r, 1] + seg[i, 2] * plane[r, 2])
+    return _within(P, seg, ls, uv, mid, separation, radius), ds
 
 
 @njit(cache=True)

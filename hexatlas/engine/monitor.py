@@ -228,8 +228,7 @@ class SymmetryMonitor:
     def determinants_along(self, X) -> np.ndarray:
         """(m, len(classes)): determinants() at each solution X[i], in one compiled call
         (a path's saved points: no per-point dispatch)."""
-        Y0 = np.array([self.problem.full_initial(np.asarray(x, float)) for x in X])
-        return path_determinants(Y0, *self.problem.integration_args, self.gripped_left,
+        return path_determinants(self.problem.full_initials(np.array(X, dtype=float)), *self.problem.integration_args, self.gripped_left,
                                  self.gripped_right, self.loop_phases)
 
     def determinants_from_matrices(self, x) -> dict:
@@ -357,22 +356,22 @@ def first_crossings(problem, path, opts, classes=None, tol: float = 1e-9) -> dic
         return out
     f = CountingProblem(problem)
     D = mon.determinants_along([P.x for P in pts])
-    d = [dict(zip(mon.classes, map(float, row))) for row in D]
     for c in classes:
-        s0 = math.copysign(1.0, d[0][c])
+        d = D[:, mon.classes.index(c)].tolist()
+        s0 = math.copysign(1.0, d[0])
         for i in range(1, len(pts)):
-            if d[i][c] * s0 < 0:
+            if d[i] * s0 < 0:
                 if c == "symmetric" and i == len(pts) - 1 and path.status == "snap":
                     # the branch ends at its fold, located by the continuation: that is the
                     # symmetric class's zero (the quarter's Jacobian in its unknowns is singular)
                     out[c] = ClassCrossing(c, float(pts[i].T), float(pts[i].arclength))
                 else:
-                    out[c] = _locate(mon, f, pts[i - 1], pts[i], c, d[i - 1][c], d[i][c], opts, tol)
+                    out[c] = _locate(mon, f, pts[i - 1], pts[i], c, d[i - 1], d[i], opts, tol)
                 break
             if 0 < i < len(pts) - 1:
-                lo = abs(d[i][c])
-                if lo < abs(d[i - 1][c]) and lo < abs(d[i + 1][c]) \
-                        and lo < DIP * max(abs(d[i - 1][c]), abs(d[i + 1][c])):
+                lo = abs(d[i])
+                if lo < abs(d[i - 1]) and lo < abs(d[i + 1]) \
+                        and lo < DIP * max(abs(d[i - 1]), abs(d[i + 1])):
                     hit = _dip(mon, f, pts[i - 1], pts[i], pts[i + 1], c, s0, opts, tol)
                     if hit is not None:
                         out[c] = hit
