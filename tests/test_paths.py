@@ -81,7 +81,43 @@ def test_event_points_are_what_they_claim(star_corner, opts):
     assert Ms[1] >= max(Ms[0], Ms[2])
     assert abs(Ms[2] - Ms[0]) / 2e-4 < 1e-6          # dM/dT at the maximum
     assert abs(zero.M) < 1e-10
-    assert star_corner.barrier == pytest.approx(zero.U - star_corner.connected.points[0].U, abs=1e-14)
+    # the path's own barrier (resolution n) and the reported one (re-solved at 2n) differ
+    # by the barrier's error estimate, which is within tol of the barrier
+    own = zero.U - star_corner.connected.points[0].U
+    est = star_corner.error_estimates["barrier"]
+    assert abs(star_corner.barrier - own) == pytest.approx(est, rel=1e-6, abs=1e-14)
+    assert est <= star_corner.tol * abs(zero.U)
+
+
+@pytest.mark.parametrize("path", [("star", "corner", 0.45), ("line", "corner", 0.3),
+                                  ("daisy", "edge", 0.9)])
+def test_reported_events_are_those_of_the_path_at_double_resolution(path, opts):
+    """The reported barrier, M max and T of M = 0 are the error estimate's re-solves at
+    resolution 2n: they equal the events of a path continued at 2n (located by the
+    continuation, an independent route), and lie closer to a converged reference (n = 32)
+    than the path's own values at n: 2^-8 of their error where n is in the asymptotic
+    range, at least a quarter of it at the coarsest n (3, M max of the daisy: 0.19)."""
+    from hexatlas.engine.bvp import ReducedShooting
+    from hexatlas.engine.continuation import continue_path
+    from hexatlas.engine.result import Transition
+    from hexatlas.engine.transition import transition
+    t = transition(*path, tol=1e-4)
+    s = t.summary()
+
+    def events(n):
+        prob = ReducedShooting(t.model, n)
+        ref = Transition(model=t.model, tol=0.0, n=n, problem=prob,
+                         connected=continue_path(prob, prob.planar_start(), opts))
+        mx, zero = ref.moment_events()
+        return {"barrier": ref.barrier, "moment_max": mx.point.M, "theta_moment_zero": zero.point.T}
+
+    fine, converged = events(2 * t.n), events(32)
+    mx, zero = t.moment_events()
+    own = {"barrier": zero.point.U - t.energy_initial, "moment_max": mx.point.M,
+           "theta_moment_zero": zero.point.T}
+    for k in fine:
+        assert s[k] == pytest.approx(fine[k], rel=1e-9), k
+        assert abs(s[k] - converged[k]) < 0.25 * abs(own[k] - converged[k]), k
 
 
 def test_star_corner_kn_045_inverts_to_daisy(get_transition):

@@ -73,11 +73,11 @@ def test_final_energy_estimate_drives_refinement(monkeypatch):
     first_n = []
 
     def inflated(t, opts, final_only=False):
-        est, failed = real(t, opts, final_only)
+        est, failed, values = real(t, opts, final_only)
         first_n.append(t.n) if not first_n else None
         if final_only and t.n == first_n[0]:
             est["energy_final"] = 1e3 * t.tol * abs(t.final.U)
-        return est, failed
+        return est, failed, values
 
     monkeypatch.setattr(tr, "_estimate_errors", inflated)
     t = hexatlas.transition("star", "corner", 0.3)

@@ -28,7 +28,7 @@ from .status import Check
 __all__ = ["Transition", "RESULT_FORMAT", "CURVE_COLUMNS", "SNAP_COLUMNS", "EVENT_COLUMNS"]
 
 #: version of the `to_dict` layout
-RESULT_FORMAT = 3
+RESULT_FORMAT = 4
 CURVE_COLUMNS = ["theta", "moment", "energy", "arclength", "branch"]
 SNAP_COLUMNS = ["theta_from", "theta_to", "moment_from", "moment_to", "energy_from", "energy_to",
                 "branch_from"]
@@ -127,6 +127,7 @@ class Transition:
     message: str = ""
     error_estimates: dict = field(default_factory=dict)
     estimate_failures: dict = field(default_factory=dict)
+    fine_values: dict = field(default_factory=dict)
     branch_check: dict | None = None
     checks: list = field(default_factory=list)
     failure: str | None = None
@@ -153,7 +154,7 @@ class Transition:
             "features": None if self.features is None else self.features.as_dict(),
             "final_min_eigenvalue": self.final_min_eigenvalue, "status": self.status,
             "message": self.message, "error_estimates": dict(self.error_estimates),
-            "estimate_failures": dict(self.estimate_failures),
+            "estimate_failures": dict(self.estimate_failures), "fine_values": dict(self.fine_values),
             "branch_check": self.branch_check, "checks": [c.as_dict() for c in self.checks],
             "failure": self.failure, "refinements": int(self.refinements),
             "class_crossings": self.class_crossings,
@@ -177,7 +178,8 @@ class Transition:
                    edge_contact=d["edge_contact"], features=_features(d["features"]),
                    final_min_eigenvalue=d["final_min_eigenvalue"], status=d["status"],
                    message=d["message"], error_estimates=dict(d["error_estimates"]),
-                   estimate_failures=dict(d["estimate_failures"]), branch_check=d["branch_check"],
+                   estimate_failures=dict(d["estimate_failures"]), fine_values=dict(d["fine_values"]),
+                   branch_check=d["branch_check"],
                    checks=[Check(**c) for c in d["checks"]], failure=d["failure"],
                    refinements=d["refinements"], class_crossings=d["class_crossings"],
                    symmetry_breaking_theta=d["symmetry_breaking_theta"],
@@ -222,26 +224,45 @@ class Transition:
 
     @property
     def energy_final(self) -> float | None:
-        return None if self.final is None else self.final.U
+        """U of the final configuration (its double-resolution value: see `reported`)."""
+        return None if self.final is None else self.reported("energy_final", self.final.U)
 
     @property
     def barrier(self) -> float | None:
-        """U at the first M = 0 after the maximum of M, minus U(0) (connected path)."""
+        """U at the first M = 0 after the maximum of M, minus U(0) (connected path; the
+        double-resolution value: see `reported`)."""
         _, zero = self.moment_events()
-        return None if zero is None else zero.point.U - self.energy_initial
+        return None if zero is None else self.reported("barrier", zero.point.U - self.energy_initial)
+
+    def reported(self, key: str, value):
+        """The value to report for quantity `key` whose path value (resolution n) is
+        `value`: its re-solve at resolution 2n from the error estimate (fine_values) when
+        that exists and the two agree to tol (the estimate |Q_n - Q_2n| is within tol),
+        else the path value.  The fine value's error is about 2^-8 of the coarse one's
+        (the method is of order 8), so the error estimate, which bounds the coarse value,
+        bounds the reported one with a wide margin."""
+        rel = self._relative_errors().get(key)
+        if key in self.fine_values and rel is not None and rel <= self.tol:
+            return self.fine_values[key]
+        return value
+
+    def _relative_errors(self) -> dict:
+        """{quantity: its error estimate relative to the quantity's scale (angles to pi)}."""
+        mx, zero = self.moment_events()
+        # the barrier is a difference of energies: relative to the energy it is taken at
+        vals = {"barrier": None if zero is None else max(abs(zero.point.U - self.energy_initial),
+                                                          abs(zero.point.U)),
+                "moment_max": None if mx is None else mx.point.M,
+                "energy_final": None if self.final is None else self.final.U,
+                "theta_moment_zero": None if zero is None else math.pi}
+        return {k: err / abs(vals[k]) for k, err in self.error_estimates.items()
+                if vals.get(k) is not None and abs(vals[k]) > 1e-12}
 
     def relative_error(self) -> float | None:
         """Largest relative error estimate of the reported quantities (angles relative
         to pi), or None when nothing was estimated."""
-        mx, zero = self.moment_events()
-        # the barrier is a difference of energies: relative to the energy it is taken at
-        vals = {"barrier": None if zero is None else max(abs(self.barrier), abs(zero.point.U)),
-                "moment_max": None if mx is None else mx.point.M,
-                "energy_final": self.energy_final,
-                "theta_moment_zero": None if zero is None else math.pi}
-        out = [err / abs(vals[k]) for k, err in self.error_estimates.items()
-               if vals.get(k) is not None and abs(vals[k]) > 1e-12]
-        return max(out) if out else None
+        out = self._relative_errors()
+        return max(out.values()) if out else None
 
     # ------------------------------------------------------------------ tables
     def _paths(self, which):
@@ -383,9 +404,9 @@ class Transition:
             "final_state": self.final_state, "edge_contact": self.edge_contact,
             "released": self.released,
             "barrier": self.barrier,
-            "moment_max": None if mx is None else mx.point.M,
+            "moment_max": None if mx is None else self.reported("moment_max", mx.point.M),
             "theta_moment_max": None if mx is None else mx.point.T,
-            "theta_moment_zero": None if zero is None else zero.point.T,
+            "theta_moment_zero": None if zero is None else self.reported("theta_moment_zero", zero.point.T),
             "folds": self.folds,
             "branch_points": [e.point.T for e in self.events_of("branch_point")],
             "snaps": len(self.snaps), "snap_thetas": hist_folds,

@@ -75,10 +75,11 @@ def _truncate(path: RawPath, event: Event) -> RawPath:
 def _estimate_errors(t: Transition, opts, final_only: bool = False):
     """|Q_n - Q_2n| for the reported quantities, re-solving each at double resolution:
     the connected path's events, or (final_only) the final state's energy.  Returns
-    (estimates, failures): an estimate whose fine solve fails is listed in failures with
-    the reason, never dropped."""
+    (estimates, failures, fine values Q_2n): an estimate whose fine solve fails is listed in
+    failures with the reason, never dropped.  The barrier's fine value takes U(0) at 2n
+    too (the planar start moves with the resolution, by ~1e-10 of U at n = 4)."""
     fine = t.problem.refined(2.0)
-    out, failed = {}, {}
+    out, failed, values = {}, {}, {}
     mx, zero = t.moment_events()
     if final_only:
         mx = zero = None
@@ -93,20 +94,45 @@ def _estimate_errors(t: Transition, opts, final_only: bool = False):
     if zero is not None:
         def barrier():
             x, H, J, M, dM, U, _ = newton(f, zero.point.x, MOMENT_ZERO, opts)
-            return {"barrier": abs((U - t.energy_initial) - t.barrier),
+            U0 = correct_at(fine, t.connected.points[0].x, opts)[0].U
+            values.update(barrier=U - U0, theta_moment_zero=float(x[-1]))
+            return {"barrier": abs((U - U0) - (zero.point.U - t.energy_initial)),
                     "theta_moment_zero": abs(x[-1] - zero.point.T)}
         attempt(("barrier", "theta_moment_zero"), barrier)
     if mx is not None:
-        attempt(("moment_max",), lambda: {"moment_max": abs(correct_at(fine, mx.point.x, opts)[0].M - mx.point.M)})
+        def moment_max():
+            M = _fine_moment_max(f, mx.point, opts)
+            values["moment_max"] = M
+            return {"moment_max": abs(M - mx.point.M)}
+        attempt(("moment_max",), moment_max)
     if final_only and t.final is not None:
         def final():
             if t.released:
                 U = newton(f, t.final.x, MOMENT_ZERO, opts)[5]
             else:
                 U = correct_at(fine, t.final.x, opts)[0].U
+            values["energy_final"] = U
             return {"energy_final": abs(U - t.final.U)}
         attempt(("energy_final",), final)
-    return out, failed
+    return out, failed, values
+
+
+def _fine_moment_max(f, coarse, opts, step: float = 1e-4) -> float:
+    """M at the maximum of M on the path of f's problem (the double resolution) next to the
+    coarse path's maximum `coarse`: the fine point on the coarse maximum's tangent hyperplane,
+    then one secant step on dM/ds along the arclength from there.  (M at the coarse
+    maximum's T alone is off by M'' dT^2 / 2, dT the maxima's distance: up to the coarse
+    error itself at low resolution.)"""
+    P0 = point_on_step(f, coarse, 0.0, opts)
+    g0 = float(P0.dM @ P0.tangent)
+    if g0 == 0.0:
+        return P0.M
+    s1 = math.copysign(step, g0)                  # towards the maximum
+    P1 = point_on_step(f, P0, s1, opts)
+    g1 = float(P1.dM @ P1.tangent)
+    if g1 == g0:
+        return max(P0.M, P1.M)
+    return point_on_step(f, P0, s1 * g0 / (g0 - g1), opts).M
 
 
 @single_threaded
@@ -185,7 +211,7 @@ def _attempt(model, tol, n, left_sign, opts, snaps, estimate_error, relax_resolu
         t.failure = f"connected path: {connected.message}"
         return t
     if estimate_error:
-        t.error_estimates, t.estimate_failures = _estimate_errors(t, opts)
+        t.error_estimates, t.estimate_failures, t.fine_values = _estimate_errors(t, opts)
         worst = t.relative_error()
         if may_refine and worst is not None and worst > tol:
             return t
@@ -205,9 +231,10 @@ def _attempt(model, tol, n, left_sign, opts, snaps, estimate_error, relax_resolu
     if t.failure:
         t.final, t.final_state, t.edge_contact, t.features = None, "unresolved", None, None
     elif estimate_error and t.final is not None:
-        est, failed = _estimate_errors(t, opts, final_only=True)
+        est, failed, values = _estimate_errors(t, opts, final_only=True)
         t.error_estimates.update(est)
         t.estimate_failures.update(failed)
+        t.fine_values.update(values)
     return t
 
 
