@@ -89,6 +89,29 @@ def test_event_points_are_what_they_claim(star_corner, opts):
     assert est <= star_corner.tol * abs(zero.U)
 
 
+@pytest.mark.parametrize("path", [("star", "edge", 0.25), ("line", "corner", 0.3),
+                                  ("daisy", "corner", 2 / 3)])
+def test_stationary_events_equal_brent_along_the_step(path, opts):
+    """Folds and maxima of M, located by Hermite trials and secants, are the zeros of the
+    slope (dT/ds, dM/ds) that Brent's method finds on the same step from the same two path
+    points: the same T to 1e-10, and the slope below event_tol there."""
+    from scipy.optimize import brentq
+    from hexatlas.engine.continuation import CountingProblem, point_on_step
+    from hexatlas.engine.transition import transition
+    t = transition(*path, tol=1e-6, monitor=False, snaps=False)
+    slope = {"fold": lambda P: float(P.tangent[-1]), "moment_max": lambda P: float(P.dM @ P.tangent)}
+    found = [e for e in t.connected.events if e.kind in slope]
+    assert found
+    f = CountingProblem(t.problem)
+    for e in found:
+        A, B = t.connected.points[e.index - 1], t.connected.points[e.index]
+        h = float(A.tangent @ (B.x - A.x))
+        g = lambda s: slope[e.kind](point_on_step(f, A, s, opts))  # noqa: E731
+        s = brentq(g, 0.0, h, xtol=1e-14, rtol=1e-14)
+        assert abs(point_on_step(f, A, s, opts).T - e.point.T) < 1e-10, e.kind
+        assert abs(slope[e.kind](e.point)) < opts.event_tol
+
+
 @pytest.mark.parametrize("path", [("star", "corner", 0.45), ("line", "corner", 0.3),
                                   ("daisy", "edge", 0.9)])
 def test_reported_events_are_those_of_the_path_at_double_resolution(path, opts):

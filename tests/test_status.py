@@ -157,8 +157,8 @@ def test_an_unlocated_event_is_recorded_not_dropped(monkeypatch):
     assert t.status == "check_failed" and "not located: moment_max between T = " in t.message
 
 
-def test_illinois_search_that_does_not_converge_returns_none():
-    """The fallback search gives up (None: recorded as not located) rather than returning
+def test_event_search_that_does_not_converge_returns_none():
+    """The search along the step gives up (None: recorded as not located) rather than returning
     an unconverged point.  A linear path u = T and an event function with a jump: it
     changes sign on the step but is never within event_tol of 0, and over a long step
     (1e6) 60 iterations cannot shrink the bracket to round-off."""
