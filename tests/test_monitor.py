@@ -30,6 +30,7 @@ def test_variational_kernel_equals_generic_sensitivities(star_path):
         y0 = p.full_initial(P.x)
         S0 = np.random.default_rng(1).normal(size=(13, 9))
         S0[6:9] = 0.0                      # positions do not feed back
+        S0[0:3, :6] = 0.0                  # dN only in the force columns (variational_start)
         y, S, _ = shoot13(y0, S0, *p.integration_args)
         w = variational_shoot(np.concatenate([y0[3:6], y0[9:13], S0.T.ravel()]), *p.integration_args)
         assert np.allclose(w[:7], np.r_[y[3:6], y[9:13]], rtol=0, atol=1e-13)

@@ -77,43 +77,6 @@ def _left(q):
 
 
 @njit(cache=True)
-def _variational_rhs(w, xi, k0, a, b, Mn, out):
-    """d/ds of w = (k (3), q (4), then per column c of the 9 increments: dN (3), dk (3),
-    dp (3), dq (4)) about a force-free base state; the variational system of rod.rhs13 at
-    N = 0, written out (the terms with the base force vanish)."""
-    t = TWO_PI
-    k1, k2, k3 = w[0], w[1], w[2]
-    q0, q1, q2, q3 = w[3], w[4], w[5], w[6]
-    A = t * a * (k1 - k0) + Mn
-    c = PI * xi
-    out[0] = t * (b - 1.0) * k2 * k3 * xi / a
-    out[1] = (t * k1 - A) * k3 * xi / b
-    out[2] = (A - t * b * k1) * k2 * xi
-    out[3] = c * (-q1 * k1 - q2 * k2 - q3 * k3)
-    out[4] = c * (q0 * k1 - q3 * k2 + q2 * k3)
-    out[5] = c * (q3 * k1 + q0 * k2 - q1 * k3)
-    out[6] = c * (-q2 * k1 + q1 * k2 + q0 * k3)
-    for col in range(9):
-        o = 7 + 13 * col
-        n1, n2, n3 = w[o], w[o + 1], w[o + 2]
-        d1, d2, d3 = w[o + 3], w[o + 4], w[o + 5]
-        e0, e1, e2, e3 = w[o + 9], w[o + 10], w[o + 11], w[o + 12]
-        out[o] = t * xi * (n2 * k3 - n3 * k2)
-        out[o + 1] = t * xi * (n3 * k1 - n1 * k3)
-        out[o + 2] = t * xi * (n1 * k2 - n2 * k1)
-        out[o + 3] = (t * (b - 1.0) * (d2 * k3 + k2 * d3) + n2 / t) * xi / a
-        out[o + 4] = (t * (d1 * k3 + k1 * d3) - t * a * d1 * k3 - A * d3 - n1 / t) * xi / b
-        out[o + 5] = (t * a * d1 * k2 + A * d2 - t * b * (d1 * k2 + k1 * d2)) * xi
-        out[o + 6] = 2.0 * xi * (e1 * q3 + q1 * e3 + e0 * q2 + q0 * e2)
-        out[o + 7] = 2.0 * xi * (e2 * q3 + q2 * e3 - e0 * q1 - q0 * e1)
-        out[o + 8] = 4.0 * xi * (q0 * e0 + q3 * e3)
-        out[o + 9] = c * (-q1 * d1 - q2 * d2 - q3 * d3 - e1 * k1 - e2 * k2 - e3 * k3)
-        out[o + 10] = c * (q0 * d1 - q3 * d2 + q2 * d3 + e0 * k1 - e3 * k2 + e2 * k3)
-        out[o + 11] = c * (q3 * d1 + q0 * d2 - q1 * d3 + e3 * k1 + e0 * k2 - e1 * k3)
-        out[o + 12] = c * (-q2 * d1 + q1 * d2 + q0 * d3 - e2 * k1 + e1 * k2 + e0 * k3)
-
-
-@njit(cache=True)
 def variational_start(y0):
     """w at the left end for the general model's state y0 (13,): the base k and q, then the
     nine unit increments: dk (body), dth (body; dq = q (0, dth) / 2) and dn along E1, E2, E3
@@ -140,27 +103,63 @@ def variational_start(y0):
     return w
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=True)
 def variational_shoot(w0, xi, k0, nsteps, a, b, Mn, RA, RB):
-    """Integrate `_variational_rhs` through the segments with the shooting's RK method and
-    steps (the base curvature k1 jumps by the change of k0 at a joint; its increment, like
-    the bending moment, is continuous).  Returns w at the loaded end."""
+    """Integrate w = (k (3), q (4), then per column c of the 9 increments: dN (3), dk (3),
+    dp (3), dq (4)), the variational system of rod.rhs13 about a force-free base state (the
+    terms with the base force vanish), through the segments with the shooting's RK method
+    and steps (the base curvature k1 jumps by the change of k0 at a joint; its increment,
+    like the bending moment, is continuous).  Returns w at the loaded end.
+
+    The right-hand side is written out inline (as in bvp.shoot7), and the columns 0..5
+    (dk, dth at A: variational_start) carry no force increment: their dN stays zero along
+    the rod, so it is neither integrated nor read; only the columns 6..8 (dN) have one."""
     nw = w0.shape[0]
     ns = RB.shape[0]
     w = w0.copy()
-    K = np.empty((ns, nw))
+    K = np.zeros((ns, nw))
     wt = np.empty(nw)
-    f = np.empty(nw)
+    t = TWO_PI
     for j in range(xi.shape[0]):
         if j > 0:
             w[0] += k0[j] - k0[j - 1]
         h = 1.0 / nsteps[j]
+        xj, kj = xi[j], k0[j]
+        c = PI * xj
+        fa = t * (b - 1.0) * xj / a
         for _ in range(nsteps[j]):
             for i in range(ns):
                 rk_stage(w, K, RA, i, h, wt)
-                _variational_rhs(wt, xi[j], k0[j], a, b, Mn, f)
-                for r in range(nw):
-                    K[i, r] = f[r]
+                k1, k2, k3 = wt[0], wt[1], wt[2]
+                q0, q1, q2, q3 = wt[3], wt[4], wt[5], wt[6]
+                A = t * a * (k1 - kj) + Mn
+                K[i, 0] = fa * k2 * k3
+                K[i, 1] = (t * k1 - A) * k3 * xj / b
+                K[i, 2] = (A - t * b * k1) * k2 * xj
+                K[i, 3] = c * (-q1 * k1 - q2 * k2 - q3 * k3)
+                K[i, 4] = c * (q0 * k1 - q3 * k2 + q2 * k3)
+                K[i, 5] = c * (q3 * k1 + q0 * k2 - q1 * k3)
+                K[i, 6] = c * (-q2 * k1 + q1 * k2 + q0 * k3)
+                for col in range(9):
+                    o = 7 + 13 * col
+                    n1 = n2 = n3 = 0.0
+                    if col >= 6:
+                        n1, n2, n3 = wt[o], wt[o + 1], wt[o + 2]
+                        K[i, o] = t * xj * (n2 * k3 - n3 * k2)
+                        K[i, o + 1] = t * xj * (n3 * k1 - n1 * k3)
+                        K[i, o + 2] = t * xj * (n1 * k2 - n2 * k1)
+                    d1, d2, d3 = wt[o + 3], wt[o + 4], wt[o + 5]
+                    e0, e1, e2, e3 = wt[o + 9], wt[o + 10], wt[o + 11], wt[o + 12]
+                    K[i, o + 3] = (t * (b - 1.0) * (d2 * k3 + k2 * d3) + n2 / t) * xj / a
+                    K[i, o + 4] = (t * (d1 * k3 + k1 * d3) - t * a * d1 * k3 - A * d3 - n1 / t) * xj / b
+                    K[i, o + 5] = (t * a * d1 * k2 + A * d2 - t * b * (d1 * k2 + k1 * d2)) * xj
+                    K[i, o + 6] = 2.0 * xj * (e1 * q3 + q1 * e3 + e0 * q2 + q0 * e2)
+                    K[i, o + 7] = 2.0 * xj * (e2 * q3 + q2 * e3 - e0 * q1 - q0 * e1)
+                    K[i, o + 8] = 4.0 * xj * (q0 * e0 + q3 * e3)
+                    K[i, o + 9] = c * (-q1 * d1 - q2 * d2 - q3 * d3 - e1 * k1 - e2 * k2 - e3 * k3)
+                    K[i, o + 10] = c * (q0 * d1 - q3 * d2 + q2 * d3 + e0 * k1 - e3 * k2 + e2 * k3)
+                    K[i, o + 11] = c * (q3 * d1 + q0 * d2 - q1 * d3 + e3 * k1 + e0 * k2 - e1 * k3)
+                    K[i, o + 12] = c * (-q2 * d1 + q1 * d2 + q0 * d3 - e2 * k1 + e1 * k2 + e0 * k3)
             rk_update(w, K, RB, h)
     return w
 
