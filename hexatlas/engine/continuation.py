@@ -287,8 +287,13 @@ def continue_path(problem, x0, opts: ContinuationOptions | None = None, directio
     while len(pts) <= opts.max_steps:
         A = pts[-1]
         xp, cons = on_hyperplane(A.x, A.tangent, h)
+        x0 = xp
+        if len(pts) >= 2 and A.arclength > pts[-2].arclength:
+            # Newton starts from the quadratic predictor: the tangent's turn over the last
+            # step as the path's curvature (the step control still measures the linear one)
+            x0 = xp + (0.5 * h * h / (A.arclength - pts[-2].arclength)) * (A.tangent - pts[-2].tangent)
         try:
-            xb, H, J, M, dM, U, it = newton(f, xp, cons, opts)
+            xb, H, J, M, dM, U, it = newton(f, x0, cons, opts)
             tb, sb = tangent_and_sign(J, A.tangent)
             turn = math.acos(max(-1.0, min(1.0, float(tb @ A.tangent))))
             if turn > opts.max_turn:
