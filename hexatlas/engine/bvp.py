@@ -27,7 +27,7 @@ from . import rk_tableau
 from .rod import PI, TWO_PI, energy_density, jac13, rhs13
 
 __all__ = ["ReducedShooting", "FullShooting", "steps_per_segment", "steps_for_tolerance", "rk_stage", "rk_update",
-           "target_quaternion", "trajectory13", "bordered_tangent"]
+           "reduced_rhs", "target_quaternion", "trajectory13", "bordered_tangent"]
 
 RK_A = np.ascontiguousarray(rk_tableau.RK_A, dtype=float)
 RK_B = np.ascontiguousarray(rk_tableau.RK_B, dtype=float)
@@ -56,6 +56,25 @@ def rk_update(z, K, RB, h):
         if w != 0.0:
             for r in range(z.shape[0]):
                 z[r] += w * K[i, r]
+
+
+@njit(cache=True, inline="always")
+def reduced_rhs(zt, K, i, xj, kj, b, ca, f0, cpi, Mn):
+    """K[i, :7] = the reduced equations' right-hand side (k' and q') at the stage state
+    zt[:7] of a segment of length xi = xj and natural curvature kj, with ca = 2 pi a,
+    f0 = 2 pi (b - 1) xj / a and cpi = pi xj; returns the bending moment's
+    A = ca (k1 - kj) + Mn, which the sensitivities use too.  Inlined into the kernels."""
+    k1, k2, k3 = zt[0], zt[1], zt[2]
+    q0, q1, q2, q3 = zt[3], zt[4], zt[5], zt[6]
+    A = ca * (k1 - kj) + Mn
+    K[i, 0] = f0 * k2 * k3
+    K[i, 1] = (TWO_PI * k1 - A) * k3 * xj / b
+    K[i, 2] = (A - TWO_PI * b * k1) * k2 * xj
+    K[i, 3] = cpi * (-q1 * k1 - q2 * k2 - q3 * k3)
+    K[i, 4] = cpi * (q0 * k1 - q3 * k2 + q2 * k3)
+    K[i, 5] = cpi * (q3 * k1 + q0 * k2 - q1 * k3)
+    K[i, 6] = cpi * (-q2 * k1 + q1 * k2 + q0 * k3)
+    return A
 
 
 @njit(cache=True, fastmath=True)
@@ -93,14 +112,7 @@ def shoot7(y0, S0, xi, k0, nsteps, a, b, Mn, RA, RB):
                 rk_stage(z, K, RA, i, h, zt)
                 k1, k2, k3 = zt[0], zt[1], zt[2]
                 q0, q1, q2, q3 = zt[3], zt[4], zt[5], zt[6]
-                A = ca * (k1 - kj) + Mn
-                K[i, 0] = f0 * k2 * k3
-                K[i, 1] = (TWO_PI * k1 - A) * k3 * xj / b
-                K[i, 2] = (A - TWO_PI * b * k1) * k2 * xj
-                K[i, 3] = cpi * (-q1 * k1 - q2 * k2 - q3 * k3)
-                K[i, 4] = cpi * (q0 * k1 - q3 * k2 + q2 * k3)
-                K[i, 5] = cpi * (q3 * k1 + q0 * k2 - q1 * k3)
-                K[i, 6] = cpi * (-q2 * k1 + q1 * k2 + q0 * k3)
+                A = reduced_rhs(zt, K, i, xj, kj, b, ca, f0, cpi, Mn)
                 g1 = (TWO_PI - ca) * xj / b      # d K1 / d k1 coefficient of k3
                 g2 = (TWO_PI * k1 - A) * xj / b
                 g3 = (ca - TWO_PI * b) * xj

@@ -56,7 +56,7 @@ import numpy as np
 
 from numba import njit
 
-from .bvp import rk_stage, rk_update
+from .bvp import reduced_rhs, rk_stage, rk_update
 from .rod import PI, TWO_PI
 from .continuation import CountingProblem, point_on_step
 
@@ -126,20 +126,14 @@ def variational_shoot(w0, xi, k0, nsteps, a, b, Mn, RA, RB):
         h = 1.0 / nsteps[j]
         xj, kj = xi[j], k0[j]
         c = PI * xj
+        ca = t * a
         fa = t * (b - 1.0) * xj / a
         for _ in range(nsteps[j]):
             for i in range(ns):
                 rk_stage(w, K, RA, i, h, wt)
                 k1, k2, k3 = wt[0], wt[1], wt[2]
                 q0, q1, q2, q3 = wt[3], wt[4], wt[5], wt[6]
-                A = t * a * (k1 - kj) + Mn
-                K[i, 0] = fa * k2 * k3
-                K[i, 1] = (t * k1 - A) * k3 * xj / b
-                K[i, 2] = (A - t * b * k1) * k2 * xj
-                K[i, 3] = c * (-q1 * k1 - q2 * k2 - q3 * k3)
-                K[i, 4] = c * (q0 * k1 - q3 * k2 + q2 * k3)
-                K[i, 5] = c * (q3 * k1 + q0 * k2 - q1 * k3)
-                K[i, 6] = c * (-q2 * k1 + q1 * k2 + q0 * k3)
+                A = reduced_rhs(wt, K, i, xj, kj, b, ca, fa, c, Mn)
                 for col in range(9):
                     o = 7 + 13 * col
                     n1 = n2 = n3 = 0.0
