@@ -423,7 +423,8 @@ def _overlap(P, plane, separation, radius):
         for r in range(2):
             u = P[i, 0] * plane[r, 0] + P[i, 1] * plane[r, 1] + P[i, 2] * plane[r, 2]
             uv[i, r] = u
-            mid[i, r] = u + 0.5 * (seg[i, 0] * plane[r, 0] + seg[i, 1] * plane[r, 1] + seg[i, 2] * plane[r, 2])
+            du = seg[i, 0] * plane[r, 0] + seg[i, 1] * plane[r, 1] + seg[i, 2] * plane[r, 2]
+            mid[i, r] = u + 0.5 * du
     return _within(P, seg, ls, uv, mid, separation, radius), ds
 
 

@@ -426,13 +426,15 @@ def _hermite_root(sa, fa, da, sb, fb, db):
 
 def _locate_stationary(f, A, B, h, g, kind, opts):
     """A fold (T stationary) or a maximum of M between A and B = the point h along A's
-    tangent, to event_tol in its slope g (the event function: dT/ds or dM/ds).  Every trial point is solved on a hyperplane of A's
-    tangent at distance s, and brings the quantity's value and slope there; the next trial
-    is the stationary point of the cubic Hermite interpolant over the current bracket while
-    the values at its ends differ well above round-off, then the secant of the slopes at
-    the last two trials (3-4 trials where regula falsi on the slope alone took 5-8);
-    bisection when a trial fails to halve the bracket twice in a row.  Each trial starts from the nearest point
-    solved so far, moved along its tangent onto the trial's hyperplane."""
+    tangent, to event_tol in its slope g (the event function: dT/ds or dM/ds).
+
+    Every trial point is solved on a hyperplane of A's tangent at distance s and brings
+    the quantity's value and slope there.  The next trial is the stationary point of the
+    cubic Hermite interpolant over the current bracket while the values at its ends differ
+    well above round-off, then the secant of the slopes at the last two trials (3-4 trials
+    where regula falsi on the slope alone took 5-8); bisection when a trial fails to halve
+    the bracket twice in a row.  Each trial starts from the nearest point solved so far,
+    moved along its tangent onto the trial's hyperplane."""
     value = _STATIONARY[kind]
     ta = A.tangent
 
@@ -482,10 +484,10 @@ def _locate_stationary(f, A, B, h, g, kind, opts):
 
 def _locate(f, A, B, h, g, kind, opts, T_min=0.0):
     """Solve g = 0 between A and B.  T-events and M = 0 are solved directly by Newton
-    with the event as the extra equation; folds and maxima of M by _locate_stationary
-    (and by the Illinois method on the arclength along the step when a direct solve
-    fails).  None when the event cannot be located to event_tol (or its bracket cannot be
-    shrunk to round-off)."""
+    with the event as the extra equation (by the Illinois method on the arclength along
+    the step when that solve fails); folds and maxima of M by _locate_stationary.  None
+    when the event cannot be located to event_tol (or its bracket cannot be shrunk to
+    round-off)."""
     ga, gb = g(A), g(B)
     w = ga / (ga - gb)
     guess = A.x + w * (B.x - A.x)

@@ -221,7 +221,8 @@ class SymmetryMonitor:
     def determinants_along(self, X) -> np.ndarray:
         """(m, len(classes)): determinants() at each solution X[i], in one compiled call
         (a path's saved points: no per-point dispatch)."""
-        return path_determinants(self.problem.full_initials(np.array(X, dtype=float)), *self.problem.integration_args, self.gripped_left,
+        Y0 = self.problem.full_initials(np.array(X, dtype=float))
+        return path_determinants(Y0, *self.problem.integration_args, self.gripped_left,
                                  self.gripped_right, self.loop_phases)
 
     def determinants_from_matrices(self, x) -> dict:
