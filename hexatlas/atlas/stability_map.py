@@ -47,7 +47,7 @@ def window_opening(section: str, closed: float, opened: float, base: StabilityRi
                    states=BASIC_STATES, xtol: float = 1e-6) -> float | None:
     """The h/t (or nu) between a closed and an open grid value where the common window
     opens: the root of min(upper limits) - max(lower limits), by Brent's method."""
-    from scipy.optimize import brentq
+    from ..engine.roots import brentq
 
     def gap(x):
         ring = ring_family(section, [x], base)[0]

@@ -327,10 +327,8 @@ def _drain(futures, out, progress, done, total, stored=None):
 def warm_up():
     """Load every compiled kernel a point uses (numba's on-disk cache: ~0.5-1 s per
     process) by running two small transitions, one with a snap, one ending in an "8", and
-    writing the second's point files (the shape formatter's kernel); and scipy.optimize,
-    which the symmetry monitor's root finder needs at a path's first class crossing (~240
-    modules, 0.15-0.25 s, which each worker's first such point paid)."""
-    import scipy.optimize  # noqa: F401
+    writing the second's point files (the shape formatter's kernel).  (A point needs no
+    scipy: the monitor's root finder is engine/roots.py.)"""
     from ..engine.transition import transition
     from .output import path_file_texts
     transition("star", "edge", 0.25, tol=1e-4)

@@ -59,6 +59,7 @@ from numba import njit
 from .bvp import reduced_rhs, rk_stage, rk_update
 from .rod import PI, TWO_PI
 from .continuation import CountingProblem, point_on_step
+from .roots import brentq
 
 __all__ = ["CLASSES", "SymmetryMonitor", "ClassCrossing", "first_crossings", "symmetry_breaking",
            "variational_start", "variational_shoot", "class_determinants", "path_determinants"]
@@ -419,7 +420,6 @@ def _locate(mon, f, A, B, cls, dA, dB, opts, tol) -> ClassCrossing:
     other sign) on the step A -> B, to `tol` in arclength along the step: Brent's method
     on the determinant as a function of the distance along the step, which is smooth
     there (about 6-10 corrections, where bisection took ~27)."""
-    from scipy.optimize import brentq
     h = float(np.linalg.norm(B.x - A.x))
     seen = {0.0: A, h: B}
 

@@ -141,7 +141,7 @@ def critical_kn(state: str, m: int, kn_guess: float, ring=None, made_in: str | N
     neutral mode (stability.class_determinant = 0) at the planar `state` of the ring made in
     `made_in`: a stability limit of that rod.  Searched outwards from kn_guess in `step`s up
     to `halfwidth`, then located by Brent's method; None when no sign change is found."""
-    from scipy.optimize import brentq
+    from .roots import brentq
 
     from .stability import class_determinant
     from .states import quarter_model

@@ -561,15 +561,14 @@ class DiscreteQuarter:
         them, or the `count` smallest.  Computed on an orthonormal basis of the tangent
         space (no eigenvectors), the same numbers as reduced_hessian_modes' at a fraction
         of its cost."""
-        import scipy.linalg as sla
         Hs, As, _ = self._metric_hessian(z, T_fixed, free_T, eps)
         K = tangent_block(Hs, As)
         if not np.isfinite(K).all():           # checked once here, not again inside eigh
             raise np.linalg.LinAlgError("the reduced Hessian is not finite")
-        if count is None or count >= K.shape[0]:
-            return np.linalg.eigvalsh(K)
-        return sla.eigh(K, eigvals_only=True, subset_by_index=[0, count - 1], driver="evr",
-                        check_finite=False)
+        # all of them (LAPACK's dsyevd): about 10 % more than scipy's subset (dsyevr) for
+        # the smallest, and no scipy.linalg import (0.2 s) in a process that needs no other
+        ev = np.linalg.eigvalsh(K)
+        return ev if count is None else ev[:count]
 
     def reduced_hessian_modes(self, z, T_fixed, free_T=False, eps=1e-6):
         """(eigenvalues (k,), modes (nz, k)) of the reduced Hessian, ascending; each mode is

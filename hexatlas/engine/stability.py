@@ -64,8 +64,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.optimize import brentq
 
+from .roots import brentq
 from .section import stiffness_ratios
 from .states import STRESS_FREE_KN, Ring, quarter_model
 
