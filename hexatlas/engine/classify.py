@@ -321,17 +321,27 @@ def node_gaps(P, separation: float = OVERLAP_SEPARATION):
     """For each node of the closed polyline P (n, 3): its distance to the nearest segment of
     the rod at least `separation` away along it (cyclically).  Returns (gaps (n,), ds (n,))
     with ds the length each node stands for (half its two neighbouring segments)."""
-    P, seg, ls, ds = _segments(P)
+    P = np.ascontiguousarray(P, dtype=float)
+    seg, ls, ds = _segments(P)
     return _node_gaps(P, seg, ls, float(separation)), ds
 
 
+@njit(cache=True)
 def _segments(P):
-    """(P, seg, ls, ds) of the closed polyline P (n, 3): segment i runs P[i] -> P[i+1], of
+    """(seg, ls, ds) of the closed polyline P (n, 3): segment i runs P[i] -> P[i+1], of
     length ls[i]; ds[i] = the length node i stands for (half its two segments)."""
-    P = np.ascontiguousarray(P, dtype=float)
-    seg = np.ascontiguousarray(np.roll(P, -1, axis=0) - P)
-    ls = np.sqrt(np.einsum("ij,ij->i", seg, seg))
-    return P, seg, ls, 0.5 * (ls + np.roll(ls, 1))
+    n = P.shape[0]
+    seg = np.empty((n, 3))
+    ls = np.empty(n)
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        for c in range(3):
+            seg[i, c] = P[j, c] - P[i, c]
+        ls[i] = math.sqrt(seg[i, 0] * seg[i, 0] + seg[i, 1] * seg[i, 1] + seg[i, 2] * seg[i, 2])
+    ds = np.empty(n)
+    for i in range(n):
+        ds[i] = 0.5 * (ls[i] + ls[i - 1])
+    return seg, ls, ds
 
 
 @njit(cache=True)
@@ -405,21 +415,13 @@ def overlap_mask(P, thickness: float, separation: float = OVERLAP_SEPARATION):
 @njit(cache=True)
 def _overlap(P, plane, separation, radius):
     """overlap_mask's (mask, ds) for the closed polyline P (n, 3) given its principal
-    plane's axes plane (2, 3): the segments, their lengths and the plane coordinates of
-    the nodes and segment midpoints made here, then _within."""
+    plane's axes plane (2, 3): the plane coordinates of the nodes and of the segments'
+    midpoints, then _within."""
     n = P.shape[0]
-    seg = np.empty((n, 3))
-    ls = np.empty(n)
-    for i in range(n):
-        j = i + 1 if i + 1 < n else 0
-        for c in range(3):
-            seg[i, c] = P[j, c] - P[i, c]
-        ls[i] = math.sqrt(seg[i, 0] * seg[i, 0] + seg[i, 1] * seg[i, 1] + seg[i, 2] * seg[i, 2])
-    ds = np.empty(n)
+    seg, ls, ds = _segments(P)
     uv = np.empty((n, 2))
     mid = np.empty((n, 2))
     for i in range(n):
-        ds[i] = 0.5 * (ls[i] + ls[i - 1])
         for r in range(2):
             u = P[i, 0] * plane[r, 0] + P[i, 1] * plane[r, 1] + P[i, 2] * plane[r, 2]
             uv[i, r] = u

@@ -121,13 +121,13 @@ def variational_shoot(w0, xi, k0, nsteps, a, b, Mn, RA, RB):
     K = np.zeros((ns, nw))
     wt = np.empty(nw)
     t = TWO_PI
+    ca = t * a
     for j in range(xi.shape[0]):
         if j > 0:
             w[0] += k0[j] - k0[j - 1]
         h = 1.0 / nsteps[j]
         xj, kj = xi[j], k0[j]
         c = PI * xj
-        ca = t * a
         fa = t * (b - 1.0) * xj / a
         for _ in range(nsteps[j]):
             for i in range(ns):

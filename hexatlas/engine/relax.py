@@ -563,7 +563,7 @@ class DiscreteQuarter:
         of its cost."""
         Hs, As, _ = self._metric_hessian(z, T_fixed, free_T, eps)
         K = tangent_block(Hs, As)
-        if not np.isfinite(K).all():           # checked once here, not again inside eigh
+        if not np.isfinite(K).all():           # LAPACK would return no meaningful eigenvalue
             raise np.linalg.LinAlgError("the reduced Hessian is not finite")
         # all of them (LAPACK's dsyevd): about 10 % more than scipy's subset (dsyevr) for
         # the smallest, and no scipy.linalg import (0.2 s) in a process that needs no other
