@@ -14,7 +14,10 @@ the CPU seconds of the whole process tree (user + system of the command and its 
 workers, from the kernel's accounting of waited-for children), and the host speed probe
 (the work-precision benchmark's fixed pure-Python loop) just before it.  This machine's
 speed varies by up to 1.5x from minute to minute, and a slow phase shows as more CPU for
-the same work: the CPU column tells a slow host from a slow run.
+the same work: the CPU column tells a slow host from a slow run.  The probe tracks it
+poorly: it is one process for 0.1 s, and the atlas's slow phases came with a fast probe
+(tried and dropped: the loop, and a fixed set of 20 engine paths, each in two processes at
+once; neither followed the atlas's CPU time).
 
 Every atlas run's transitions.csv is compared with the committed outputs/paper/ one (the
 outcomes must not change); the design map's h/t = 4 rows are compared with it too (same
