@@ -1,4 +1,4 @@
 """`python -m hexatlas` is the `hexatlas` command."""
-from .cli import main
+from .cli import run
 
-main()
+run()

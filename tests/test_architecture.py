@@ -59,6 +59,10 @@ def test_every_module_is_seen():
             "hexatlas.atlas.pathcache"} <= set(IDS)
 
 
+#: the standard library's documented public names that begin with an underscore
+PUBLIC_UNDERSCORED = {"os._exit"}
+
+
 @pytest.mark.parametrize("module,is_pkg,path", MODULES, ids=IDS)
 def test_no_private_name_crosses_a_module(module, is_pkg, path):
     tree = ast.parse(path.read_text(), str(path))
@@ -70,7 +74,8 @@ def test_no_private_name_crosses_a_module(module, is_pkg, path):
                 if isinstance(node, (ast.Import, ast.ImportFrom)) for a in node.names}
     bad += [f"{path.name}:{node.lineno}: {node.value.id}.{node.attr}" for node in ast.walk(tree)
             if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-            and node.value.id in imported and node.attr.startswith("_") and not node.attr.startswith("__")]
+            and node.value.id in imported and node.attr.startswith("_") and not node.attr.startswith("__")
+            and f"{node.value.id}.{node.attr}" not in PUBLIC_UNDERSCORED]
     assert not bad, bad
 
 

@@ -11,4 +11,6 @@ graph_cli.register(main)
 design_cli.register(main)
 main.add_command(release)
 
-__all__ = ["main"]
+from .entry import run  # noqa: E402  (after the commands are registered on main)
+
+__all__ = ["main", "run"]
