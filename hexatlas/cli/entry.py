@@ -2,8 +2,9 @@
 
 A finished command leaves a process holding a few hundred thousand objects (numba's kernels
 and type system, pandas, matplotlib; most of them frozen by the sweep's `gc.freeze`), and
-the interpreter's teardown frees them one by one: 0.10-0.15 s after the last output was
-written, 2-3 % of the paper atlas and 8 % of a `hexatlas run`.  `run` ends the process
+the interpreter's teardown frees them one by one: 0.10-0.15 s after the last output of the
+paper atlas was written (2-3 % of it); `hexatlas run --no-plot` took 0.89-0.93 s from start
+to end with it and 0.71-0.73 s without.  `run` ends the process
 without that teardown (the recipe of Instagram's "Dismissing Python Garbage Collection"),
 as the last of the exit handlers:
 
