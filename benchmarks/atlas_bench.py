@@ -63,22 +63,27 @@ def timed(cmd: list) -> tuple:
     return proc.returncode, wall, cpu
 
 
-def _outcomes(path):
-    import pandas as pd
-    df = pd.read_csv(path)
-    return df, {(r.state, r.load, round(float(r.kn), 6)): (r.final_state, str(r.edge_contact), r.status, int(r.snaps))
-                for r in df.itertuples(index=False)}
+PAPER_TABLE = ROOT / "outputs" / "paper" / "transitions.csv"
+
+
+def atlas_command(out: pathlib.Path) -> list:
+    return [sys.executable, "-m", "hexatlas", "atlas", "--out", str(out), "--jobs", "2", "-q"]
+
+
+def _outcomes(df) -> dict:
+    """{(state, load, kn): (final state, edge contact, status, snaps)} of a transitions table."""
+    return {(r.state, r.load, round(float(r.kn), 6)): (r.final_state, str(r.edge_contact), r.status, int(r.snaps))
+            for r in df.itertuples(index=False)}
 
 
 def compare_paper(out: pathlib.Path) -> str:
     """'identical' when transitions.csv equals the committed one byte for byte, else what
     differs (outcomes first)."""
-    ref = ROOT / "outputs" / "paper" / "transitions.csv"
+    import pandas as pd
     new = out / "transitions.csv"
-    if new.read_bytes() == ref.read_bytes():
+    if new.read_bytes() == PAPER_TABLE.read_bytes():
         return "identical"
-    _, a = _outcomes(ref)
-    _, b = _outcomes(new)
+    a, b = _outcomes(pd.read_csv(PAPER_TABLE)), _outcomes(pd.read_csv(new))
     diff = [k for k in a.keys() | b.keys() if a.get(k) != b.get(k)]
     return f"{len(diff)} outcomes differ" if diff else "outcomes identical, numbers differ"
 
@@ -88,29 +93,24 @@ def compare_design(out: pathlib.Path) -> str:
     status and snaps at every common kn)."""
     import pandas as pd
     df = pd.read_csv(out / "transitions.csv")
-    sub = df[(df.h_over_t - 4.0).abs() < 1e-12]
-    tmp = out / "h4.csv"
-    sub.to_csv(tmp, index=False)
-    _, a = _outcomes(ROOT / "outputs" / "paper" / "transitions.csv")
-    _, b = _outcomes(tmp)
+    a, b = _outcomes(pd.read_csv(PAPER_TABLE)), _outcomes(df[(df.h_over_t - 4.0).abs() < 1e-12])
     common = a.keys() & b.keys()
     diff = [k for k in common if a[k] != b[k]]
     return f"h/t = 4: {len(common)} common points, {len(diff)} outcomes differ"
 
 
 def main():
-    py = sys.executable
     rows = []
     build = HERE / "build"
     build.mkdir(exist_ok=True)
     work = pathlib.Path(tempfile.mkdtemp(prefix="atlas-bench-", dir=build))
     try:
         # one untimed run first: numba's cache and the OS's file cache as a user's second run has them
-        timed([py, "-m", "hexatlas", "atlas", "--out", str(work / "warm"), "--jobs", "2", "-q"])
+        timed(atlas_command(work / "warm"))
         for i in range(1, ATLAS_REPS + 1):
             out = work / f"atlas-{i}"
             probe = speed_probe()
-            status, wall, cpu = timed([py, "-m", "hexatlas", "atlas", "--out", str(out), "--jobs", "2", "-q"])
+            status, wall, cpu = timed(atlas_command(out))
             rows.append({"run": i, "command": "atlas --jobs 2", "points": 752, "seconds": round(wall, 3),
                          "cpu_seconds": round(cpu, 3), "probe_seconds": round(probe, 3),
                          "exit_status": status, "outputs": compare_paper(out)})
@@ -119,7 +119,7 @@ def main():
         if DESIGN:
             out = work / "design"
             probe = speed_probe()
-            status, wall, cpu = timed([py, "-m", "hexatlas", "sweep", "atlas_specs/design-h-over-t.toml",
+            status, wall, cpu = timed([sys.executable, "-m", "hexatlas", "sweep", "atlas_specs/design-h-over-t.toml",
                                        "--out", str(out), "--jobs", "2", "-q"])
             rows.append({"run": 1, "command": "sweep design-h-over-t --jobs 2", "points": 18800,
                          "seconds": round(wall, 2), "cpu_seconds": round(cpu, 2),
